@@ -1,0 +1,71 @@
+"""The ``humar`` command: a thin dispatcher over :mod:`humar_jax.commands`.
+
+Each sub-command lives in its own module under ``humar_jax/commands/`` exposing
+``register(subparsers)``; it parses its arguments and calls library functions. Keeping one module
+per sub-command (rather than one growing ``cli.py``) keeps every file small and lets the heavy
+imports (JAX, OpenCV, onnxruntime) happen only for the command that needs them.
+
+User errors (:class:`humar_jax.errors.HumarError`) are printed as ``error: ...`` without a traceback
+and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from humar_jax import __version__
+from humar_jax.errors import HumarError
+
+# (sub-command, module under humar_jax.commands, one-line help). Order is the order of `humar --help`.
+COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("demo", "demo", "run the whole pipeline that exists on an embedded default and plot it"),
+    ("calibrate", "calibrate", "checkerboard intrinsics (+ solvePnP extrinsics) -> Pose2Sim TOML"),
+    ("triangulate", "triangulate", "OpenPose-style JSON per camera + calibration -> 3D TRC"),
+    ("body", "body", "body model utilities (plot)"),
+    ("ik", "ik", "inverse kinematics: marker TRC -> joint angles (.mot)"),
+    ("augment", "augment", "LSTM marker augmentation: keypoint TRC -> keypoints + _study markers TRC"),
+    ("augmenter", "augmenter", "install or train the LSTM marker augmenter"),
+    ("synth", "synth", "generate the HUMAR-S synthetic continuous-action dataset"),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="humar",
+        description="humar-jax: real-time, biomechanically consistent human action recognition.",
+    )
+    parser.add_argument("--version", action="version", version=f"humar-jax {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module, help_text in COMMANDS:
+        try:
+            mod = importlib.import_module(f"humar_jax.commands.{module}")
+        except ModuleNotFoundError as exc:  # a sub-command whose module is not written yet
+            if exc.name != f"humar_jax.commands.{module}":
+                raise
+            continue
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        mod.register(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        result = args.func(args)
+    except HumarError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    return int(result or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

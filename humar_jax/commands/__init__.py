@@ -1,0 +1,1 @@
+"""One module per ``humar`` sub-command; each exposes ``register(parser)`` which sets ``func``."""

@@ -1,0 +1,1 @@
+"""Datasets and file formats: TRC, OpenPose JSON, OpenSim .mot, CSV, and the HUMAR-S generator."""

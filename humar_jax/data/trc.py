@@ -1,0 +1,230 @@
+"""TRC marker files (OpenSim / Pose2Sim / OpenCap), read and written.
+
+A TRC is tab separated: a 3-line header (``PathFileType``; the names of the header values; the
+values: ``DataRate CameraRate NumFrames NumMarkers Units OrigDataRate OrigDataStartFrame
+OrigNumFrames``), then a line of marker names (each followed by two empty cells), a line of
+``X1 Y1 Z1 ...`` labels, and one row per frame: ``Frame# Time x y z ...``. Missing values are empty
+cells (OpenSim) or ``nan`` (Pose2Sim); both read as NaN.
+
+Axis conventions. The library's world frame is **Z up**. OpenSim, Pose2Sim and OpenCap write **Y
+up**; Pose2Sim's files satisfy ``TRC (x, y, z) = world (y, z, x)``. The map between them is the
+cyclic permutation :func:`world_from_yup` / :func:`yup_from_world` (a proper rotation, so
+handedness is kept). :func:`read_trc_world` returns world-frame metres whatever the file's axis
+convention and units; the up axis is detected from the marker names when not given.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from humar_jax.errors import InputFileError
+
+_UNIT_SCALE_TO_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
+
+# Marker-name fragments used to detect the up axis (upper-body vs foot markers).
+_TOP_HINTS = ("head", "nose", "neck", "c7", "shoulder", "eye", "ear")
+_BOTTOM_HINTS = ("ankle", "heel", "toe", "calc", "meta", "foot")
+
+
+@dataclass(frozen=True)
+class Trc:
+    """Contents of a TRC file, in the file's own axes and units.
+
+    Attributes:
+        names: marker names, ``(M,)``.
+        xyz: positions ``(frames, M, 3)`` in ``units``, NaN where missing.
+        rate_hz: ``DataRate``.
+        units: ``"m"``, ``"mm"`` or ``"cm"``.
+        frame_numbers: ``(frames,)`` integer ``Frame#`` column.
+        time_s: ``(frames,)`` ``Time`` column.
+    """
+
+    names: tuple[str, ...]
+    xyz: np.ndarray
+    rate_hz: float
+    units: str
+    frame_numbers: np.ndarray
+    time_s: np.ndarray
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.xyz.shape[0])
+
+    def marker(self, name: str) -> np.ndarray:
+        """``(frames, 3)`` trajectory of one marker."""
+        try:
+            return self.xyz[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"marker {name!r} not in TRC; it has {', '.join(self.names)}") from None
+
+
+def world_from_yup(p_yup: np.ndarray) -> np.ndarray:
+    """Y-up (OpenSim/Pose2Sim) ``(..., 3)`` -> Z-up world: ``world (x, y, z) = trc (z, x, y)``."""
+    p = np.asarray(p_yup)
+    return np.stack([p[..., 2], p[..., 0], p[..., 1]], axis=-1)
+
+
+def yup_from_world(p_world: np.ndarray) -> np.ndarray:
+    """Z-up world ``(..., 3)`` -> Y-up TRC axes: ``trc (x, y, z) = world (y, z, x)``."""
+    p = np.asarray(p_world)
+    return np.stack([p[..., 1], p[..., 2], p[..., 0]], axis=-1)
+
+
+def _parse_float(cell: str) -> float:
+    cell = cell.strip()
+    if not cell:
+        return math.nan
+    return float(cell)
+
+
+def read_trc(path: str | Path) -> Trc:
+    """Read a TRC file. Raises :class:`InputFileError` on a missing, empty, malformed or truncated file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(f"TRC file not found: {path}")
+    lines = path.read_text(errors="replace").splitlines()
+    if len(lines) < 5:
+        raise InputFileError(f"{path} is not a TRC file: it has {len(lines)} lines, a TRC header has 5")
+    if not lines[0].startswith("PathFileType"):
+        raise InputFileError(f"{path} is not a TRC file: its first line does not start with 'PathFileType'")
+    keys = lines[1].split("\t")
+    vals = lines[2].split("\t")
+    header = {k.strip(): v.strip() for k, v in zip(keys, vals)}
+    try:
+        rate_hz = float(header["DataRate"])
+        n_frames_header = int(float(header["NumFrames"]))
+        n_markers = int(float(header["NumMarkers"]))
+        units = header.get("Units", "m").lower() or "m"
+    except (KeyError, ValueError) as exc:
+        raise InputFileError(f"{path}: malformed TRC header line 3 ({exc!s})") from None
+    if units not in _UNIT_SCALE_TO_M:
+        raise InputFileError(f"{path}: unknown TRC units {units!r} (expected m, mm or cm)")
+    name_cells = lines[3].split("\t")[2:]
+    names = tuple(c.strip() for c in name_cells if c.strip())
+    if len(names) != n_markers:
+        raise InputFileError(
+            f"{path}: header says {n_markers} markers but the name line holds {len(names)}"
+        )
+    rows = []
+    for lineno, line in enumerate(lines[5:], start=6):
+        if not line.strip():
+            continue
+        cells = line.split("\t")
+        try:
+            values = [_parse_float(c) for c in cells]
+        except ValueError:
+            raise InputFileError(f"{path}:{lineno}: non-numeric value in a data row") from None
+        if len(values) < 2 + 3 * n_markers:
+            # OpenSim may drop trailing empty cells of missing markers: pad them as NaN,
+            # but a row cut mid-number (truncated write) is still caught by the frame count below.
+            values += [math.nan] * (2 + 3 * n_markers - len(values))
+        rows.append(values[: 2 + 3 * n_markers])
+    if not rows:
+        raise InputFileError(f"{path}: the TRC holds no data rows")
+    if len(rows) < n_frames_header:
+        raise InputFileError(
+            f"{path} is truncated: its header says {n_frames_header} frames but it holds {len(rows)}"
+        )
+    data = np.asarray(rows, dtype=float)
+    return Trc(
+        names=names,
+        xyz=data[:, 2:].reshape(len(rows), n_markers, 3),
+        rate_hz=rate_hz,
+        units=units,
+        frame_numbers=data[:, 0].astype(np.int64),
+        time_s=data[:, 1],
+    )
+
+
+def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str | None:
+    """Guess the up axis (``"x"``, ``"y"`` or ``"z"``) from head-ish vs foot-ish markers.
+
+    Returns ``None`` when the names give no hint (then the caller must be told the convention).
+    """
+    low = [n.lower() for n in names]
+    top = [i for i, n in enumerate(low) if any(h in n for h in _TOP_HINTS)]
+    bottom = [i for i, n in enumerate(low) if any(h in n for h in _BOTTOM_HINTS)]
+    if not top or not bottom:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        diff = np.nanmean(xyz[:, top], axis=(0, 1)) - np.nanmean(xyz[:, bottom], axis=(0, 1))
+    if not np.all(np.isfinite(diff)):
+        return None
+    axis = int(np.argmax(np.abs(diff)))
+    if diff[axis] <= 0:
+        return None  # upside-down data: refuse to guess
+    return "xyz"[axis]
+
+
+def read_trc_world(path: str | Path, up: str | None = None) -> tuple[Trc, np.ndarray, str]:
+    """Read a TRC and return ``(trc, p_world_m, up)`` with ``p_world_m`` ``(frames, M, 3)`` Z-up metres.
+
+    Args:
+        up: the file's up axis, ``"y"`` (OpenSim/Pose2Sim/OpenCap) or ``"z"``; detected when ``None``.
+    """
+    trc = read_trc(path)
+    xyz_m = trc.xyz * _UNIT_SCALE_TO_M[trc.units]
+    if up is None:
+        up = detect_up_axis(trc.names, xyz_m)
+        if up is None:
+            raise InputFileError(
+                f"{path}: cannot tell whether the TRC is Y-up or Z-up from its marker names; "
+                "pass the convention explicitly (--up y or --up z)"
+            )
+    up = up.lower()
+    if up == "y":
+        p_world = world_from_yup(xyz_m)
+    elif up == "z":
+        p_world = xyz_m
+    else:
+        raise InputFileError(f"{path}: unsupported up axis {up!r}; only Y-up and Z-up TRCs are read")
+    return trc, p_world, up
+
+
+def write_trc(
+    path: str | Path,
+    names: list[str] | tuple[str, ...],
+    p_world_m: np.ndarray,
+    rate_hz: float,
+    up: str = "y",
+    units: str = "m",
+    start_frame: int = 1,
+) -> Path:
+    """Write world-frame marker positions ``(frames, M, 3)`` (Z-up, metres) to a TRC.
+
+    Args:
+        up: axis convention of the file: ``"y"`` (default; OpenSim and Pose2Sim) or ``"z"``.
+        units: ``"m"`` or ``"mm"``.
+        start_frame: number of the first frame in the ``Frame#`` column; the ``Time`` column is
+            ``frame / rate_hz``, as Pose2Sim writes it (frame 1 at ``1/rate``).
+    NaN values are written as empty cells, which OpenSim reads as missing markers.
+    """
+    path = Path(path)
+    p = np.asarray(p_world_m, dtype=float)
+    if p.ndim != 3 or p.shape[-1] != 3 or p.shape[1] != len(names):
+        raise ValueError(f"p_world_m must be (frames, {len(names)}, 3), got {p.shape}")
+    if rate_hz <= 0:
+        raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+    xyz = yup_from_world(p) if up == "y" else p
+    xyz = xyz / _UNIT_SCALE_TO_M[units]
+    n_frames, n_markers = p.shape[:2]
+    out = [
+        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+        f"{rate_hz:g}\t{rate_hz:g}\t{n_frames}\t{n_markers}\t{units}\t{rate_hz:g}\t{start_frame}\t{n_frames}",
+        "Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t",
+        "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, n_markers + 1)),
+    ]
+    for f in range(n_frames):
+        cells = [str(start_frame + f), repr(float((start_frame + f) / rate_hz))]
+        cells += ["" if not np.isfinite(v) else repr(float(v)) for v in xyz[f].ravel()]
+        out.append("\t".join(cells))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(out) + "\n")
+    return path

@@ -1,0 +1,27 @@
+"""User-facing errors.
+
+Everything a user can cause (a missing file, a calibration in millimetres, a malformed JSON) raises a
+:class:`HumarError` subclass with a message that says what is wrong and what to do. The ``humar``
+command prints these messages without a traceback and exits with status 2; programming errors keep
+their traceback.
+"""
+
+
+class HumarError(Exception):
+    """Base class of errors caused by the user's input, printed without traceback by the CLI."""
+
+
+class InputFileError(HumarError):
+    """A file is missing, truncated, empty or malformed."""
+
+
+class CalibrationError(HumarError):
+    """A camera calibration is unusable (wrong units, not a rotation, inconsistent sizes)."""
+
+
+class MissingWeightsError(HumarError):
+    """Model weights that must be installed first are not in the cache."""
+
+
+class ConfigError(HumarError):
+    """An impossible option or combination of options."""

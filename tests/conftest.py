@@ -1,0 +1,43 @@
+"""Shared test set-up: JAX persistent compilation cache, CPU flags, and the real-data fixture.
+
+* The persistent compilation cache (``$HUMAR_JAX_CACHE`` or ``~/.cache/humar-jax/jax-tests``)
+  makes a second run of the suite skip most XLA compiles.
+* ``XLA_FLAGS=--xla_cpu_use_fusion_emitters=false`` keeps MJX on CPU usable (jax >= 0.7.1).
+* Tests that read ``../shared/data`` take the ``shared_data`` fixture and skip, with a reason,
+  when it is absent.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+from humar_jax.paths import shared_data_dir  # noqa: E402
+
+_CACHE = Path(os.environ.get("HUMAR_JAX_CACHE", Path.home() / ".cache" / "humar-jax" / "jax-tests"))
+_CACHE.mkdir(parents=True, exist_ok=True)
+jax.config.update("jax_compilation_cache_dir", str(_CACHE))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """Root of the project's real data (``../shared/data``); skips the test when it is absent."""
+    root = shared_data_dir()
+    if not root.is_dir():
+        pytest.skip(f"real data not found at {root} (set HUMAR_SHARED_DATA to its location)")
+    return root
+
+
+def require(path: Path) -> Path:
+    """Skip the calling test when one specific real-data file is absent."""
+    if not path.exists():
+        pytest.skip(f"real data file not found: {path}")
+    return path
