@@ -101,3 +101,251 @@ def project(rig: CameraRig, p_world_m: jax.Array) -> tuple[jax.Array, jax.Array]
     u = fx * xy_d[..., 0] + skew * xy_d[..., 1] + cx
     v = fy * xy_d[..., 1] + cy
     return jnp.stack([u, v], axis=-1), z
+
+
+# --------------------------------------------------------------------------------------------------
+# Building and checking rigs
+# --------------------------------------------------------------------------------------------------
+
+#: Largest ``|R R^T - I|`` entry accepted as a rotation (files store rounded values).
+ROTATION_TOLERANCE = 1e-4
+
+
+def make_rig(K, dist, R_cam_world, t_cam_world_m, names=(), size_wh=()) -> CameraRig:
+    """A :class:`CameraRig` from array-likes (NumPy, lists, JAX), padding distortion to 5 terms.
+
+    Args:
+        K: ``(V, 3, 3)`` intrinsics, pixels.
+        dist: ``(V, D)`` with ``D`` in 0..5: ``(k1, k2, p1, p2[, k3])``, missing terms zero.
+        R_cam_world: ``(V, 3, 3)`` world -> camera rotations.
+        t_cam_world_m: ``(V, 3)`` world -> camera translations, metres.
+        names: ``V`` camera names (default ``cam_01`` ...).
+        size_wh: ``V`` image ``(width, height)`` pairs, pixels.
+    """
+    K = np.asarray(K, dtype=np.float64)
+    V = K.shape[0]
+    assert K.shape == (V, 3, 3), f"K must be (V, 3, 3), got {K.shape}"
+    dist = np.asarray(dist, dtype=np.float64).reshape(V, -1)
+    assert dist.shape[1] <= 5, f"only 5 distortion terms (k1, k2, p1, p2, k3) are modelled, got {dist.shape[1]}"
+    dist = np.concatenate([dist, np.zeros((V, 5 - dist.shape[1]))], axis=1)
+    R = np.asarray(R_cam_world, dtype=np.float64).reshape(V, 3, 3)
+    t = np.asarray(t_cam_world_m, dtype=np.float64).reshape(V, 3)
+    names = tuple(str(n) for n in names) if len(names) else tuple(f"cam_{i + 1:02d}" for i in range(V))
+    assert len(names) == V, f"{len(names)} names for {V} cameras"
+    size_wh = tuple((int(round(float(w))), int(round(float(h)))) for w, h in size_wh)
+    assert len(size_wh) in (0, V), f"{len(size_wh)} image sizes for {V} cameras"
+    return CameraRig(K=jnp.asarray(K), dist=jnp.asarray(dist), R_cam_world=jnp.asarray(R),
+                     t_cam_world_m=jnp.asarray(t), names=names, size_wh=size_wh)
+
+
+def validate_rig(rig: CameraRig, rotation_tol: float = ROTATION_TOLERANCE, source: str = "") -> CameraRig:
+    """Check that a rig is usable; raise :class:`~humar_jax.errors.CalibrationError` saying what to fix.
+
+    Checks: finite numbers; ``R_cam_world`` orthonormal (``|R R^T - I| <= rotation_tol``) with
+    ``det = +1``; positive focal lengths; ``K[2] == (0, 0, 1)`` and ``K[1, 0] == 0``; positive image
+    sizes. Returns the rig unchanged so that it chains.
+    """
+    from humar_jax.errors import CalibrationError
+
+    where = f" in {source}" if source else ""
+    K = np.asarray(rig.K, dtype=np.float64)
+    R = np.asarray(rig.R_cam_world, dtype=np.float64)
+    arrays = dict(K=K, dist=np.asarray(rig.dist), R_cam_world=R, t_cam_world_m=np.asarray(rig.t_cam_world_m))
+    names = rig.names or tuple(str(i) for i in range(K.shape[0]))
+    for key, value in arrays.items():
+        bad = ~np.isfinite(value).reshape(value.shape[0], -1).all(axis=1)
+        if bad.any():
+            raise CalibrationError(f"camera {names[int(np.argmax(bad))]!r}{where}: {key} has NaN or "
+                                   "infinite values; recalibrate or fix the file.")
+    for i, name in enumerate(names):
+        err = np.abs(R[i] @ R[i].T - np.eye(3)).max()
+        det = np.linalg.det(R[i])
+        if err > rotation_tol or det < 0:
+            what = (f"is a reflection (det = {det:+.4f}): the axes are left-handed" if err <= rotation_tol
+                    else f"is not orthonormal (max |R R^T - I| = {err:.2e}, det = {det:+.4f})")
+            raise CalibrationError(
+                f"camera {name!r}{where}: the rotation matrix {what}, so it is not a rotation. Give the "
+                "world->camera rotation (3x3 matrix or Rodrigues vector), not K, a projection matrix or "
+                "a scaled/transposed matrix; re-orthonormalise it (e.g. by SVD) if it was rounded, or "
+                "flip one camera axis if your tool uses a left-handed frame.")
+        fx, fy = K[i, 0, 0], K[i, 1, 1]
+        if not (fx > 0 and fy > 0):
+            raise CalibrationError(f"camera {name!r}{where}: focal lengths must be positive pixels, got "
+                                   f"fx={fx}, fy={fy}; check the intrinsic matrix (flipped axes?).")
+        if not np.allclose(K[i, 2], [0, 0, 1]) or abs(K[i, 1, 0]) > 1e-9:
+            raise CalibrationError(f"camera {name!r}{where}: the intrinsic matrix must be upper triangular "
+                                   f"with last row (0, 0, 1), got\n{K[i]}; is it transposed?")
+    for name, (w, h) in zip(names, rig.size_wh):
+        if w <= 0 or h <= 0:
+            raise CalibrationError(f"camera {name!r}{where}: image size must be positive, got {w}x{h}.")
+    return rig
+
+
+def stack_cameras(rigs) -> CameraRig:
+    """Concatenate rigs (each of any ``V``) along the view axis into one rig."""
+    rigs = list(rigs)
+    assert rigs, "stack_cameras needs at least one rig"
+    sizes = [r.size_wh for r in rigs]
+    if any(len(s) == 0 for s in sizes) and not all(len(s) == 0 for s in sizes):
+        raise ValueError("stack_cameras: either every rig has image sizes or none has")
+    names = sum((tuple(r.names) if r.names else tuple(f"cam_{i + 1:02d}" for i in range(r.num_views))
+                 for r in rigs), ())
+    if len(set(names)) != len(names):  # keep names unique so that cameras can be selected by name
+        names = tuple(f"{n}_{i + 1:02d}" for i, n in enumerate(names))
+    return CameraRig(
+        K=jnp.concatenate([r.K for r in rigs]), dist=jnp.concatenate([r.dist for r in rigs]),
+        R_cam_world=jnp.concatenate([r.R_cam_world for r in rigs]),
+        t_cam_world_m=jnp.concatenate([r.t_cam_world_m for r in rigs]),
+        names=names, size_wh=sum((tuple(s) for s in sizes), ()))
+
+
+def intrinsic_matrix(fx: float, fy: float, cx: float, cy: float, skew: float = 0.0) -> np.ndarray:
+    """``(3, 3)`` pinhole intrinsic matrix, pixels."""
+    return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+
+def look_at_camera(position_world_m, target_world_m, K, dist=None, size_wh=(1920, 1080), up=(0.0, 0.0, 1.0),
+                   name: str = "cam_01") -> CameraRig:
+    """A one-camera rig at ``position_world_m`` whose optical axis points at ``target_world_m``.
+
+    Image ``v`` (down) is aligned with ``-up`` projected on the image plane, so the horizon is
+    level. ``K`` is ``(3, 3)``; ``dist`` ``(<=5,)`` or None (no distortion). Raises ``ValueError``
+    when the view direction is parallel to ``up``.
+    """
+    c = np.asarray(position_world_m, dtype=np.float64).reshape(3)
+    z = np.asarray(target_world_m, dtype=np.float64).reshape(3) - c
+    if np.linalg.norm(z) < 1e-12:
+        raise ValueError("look_at_camera: target equals position")
+    z = z / np.linalg.norm(z)
+    down = -np.asarray(up, dtype=np.float64).reshape(3)
+    y = down - z * (down @ z)
+    if np.linalg.norm(y) < 1e-9 * max(np.linalg.norm(down), 1e-300):
+        raise ValueError("look_at_camera: the view direction is parallel to `up`; pass another `up`")
+    y = y / np.linalg.norm(y)
+    x = np.cross(y, z)
+    R = np.stack([x, y, z])  # rows: camera axes in world coordinates
+    t = -R @ c
+    d = np.zeros(5) if dist is None else np.asarray(dist, dtype=np.float64).reshape(-1)
+    return make_rig(np.asarray(K, dtype=np.float64)[None], d[None], R[None], t[None], (name,), (tuple(size_wh),))
+
+
+#: The default camera: a global-shutter HD machine-vision camera (Sony IMX249 class: 5.86 um pixels,
+#: 1920x1200 sensor read out as 1920x1080) behind a 6 mm lens: f = 6 mm / 5.86 um = 1023.9 px,
+#: horizontal / vertical field of view 86.3 / 55.6 deg, distortion assumed calibrated out (zero).
+DEFAULT_PIXEL_PITCH_M = 5.86e-6
+DEFAULT_FOCAL_LENGTH_M = 6.0e-3
+DEFAULT_SIZE_WH = (1920, 1080)
+DEFAULT_BASELINE_M = 0.30
+DEFAULT_RIG_CENTRE_WORLD_M = (0.0, 3.0, 1.2)
+
+
+def default_stereo_rig() -> CameraRig:
+    """The paper's rig: two global-shutter HD cameras 30 cm apart with parallel optical axes.
+
+    Cameras ``cam_01``/``cam_02`` at world ``(-0.15, 3.0, 1.2)`` and ``(+0.15, 3.0, 1.2)`` m, both
+    looking along world ``-Y`` (horizontal), image up = world ``+Z``, image right = world ``-X``
+    (so ``cam_02`` is the left camera of the pair in stereo terms: disparity
+    ``u_02 - u_01 = f B / Z``); a subject near the world
+    origin facing ``+Y`` faces the rig (2.5-4 m away for subject ``y`` in ``[-1.0, 0.5]``).
+    Intrinsics: 1920x1080 px, ``fx = fy = 1023.9`` px (6 mm lens, 5.86 um pixels),
+    principal point at the image centre ``(959.5, 539.5)``, no distortion. At 2.5 m the field of
+    view covers 4.7 m x 2.6 m, so a standing adult fits from head to feet.
+    """
+    f_px = DEFAULT_FOCAL_LENGTH_M / DEFAULT_PIXEL_PITCH_M
+    w, h = DEFAULT_SIZE_WH
+    K = intrinsic_matrix(f_px, f_px, (w - 1) / 2.0, (h - 1) / 2.0)
+    cx, cy, cz = DEFAULT_RIG_CENTRE_WORLD_M
+    cams = []
+    for name, dx in (("cam_01", -DEFAULT_BASELINE_M / 2), ("cam_02", DEFAULT_BASELINE_M / 2)):
+        pos = (cx + dx, cy, cz)
+        cams.append(look_at_camera(pos, (cx + dx, cy - 1.0, cz), K, None, DEFAULT_SIZE_WH, name=name))
+    return stack_cameras(cams)
+
+
+# --------------------------------------------------------------------------------------------------
+# Rodrigues vectors
+# --------------------------------------------------------------------------------------------------
+
+def rotation_from_rodrigues(rvec: jax.Array) -> jax.Array:
+    """Rotation matrices ``(..., 3, 3)`` from Rodrigues (axis * angle) vectors ``(..., 3)``, NaN-safe
+    at zero (a second-order series there, so gradients stay finite); matches ``cv2.Rodrigues``."""
+    r = jnp.asarray(rvec)
+    theta2 = jnp.sum(r * r, axis=-1)[..., None, None]
+    small = theta2 < 1e-12
+    safe2 = jnp.where(small, 1.0, theta2)
+    theta = jnp.sqrt(safe2)
+    a = jnp.where(small, 1.0 - theta2 / 6.0, jnp.sin(theta) / theta)
+    b = jnp.where(small, 0.5 - theta2 / 24.0, (1.0 - jnp.cos(theta)) / safe2)
+    zero = jnp.zeros_like(r[..., 0])
+    Kx = jnp.stack([jnp.stack([zero, -r[..., 2], r[..., 1]], -1),
+                    jnp.stack([r[..., 2], zero, -r[..., 0]], -1),
+                    jnp.stack([-r[..., 1], r[..., 0], zero], -1)], -2)
+    return jnp.eye(3, dtype=Kx.dtype) + a * Kx + b * (Kx @ Kx)
+
+
+def rig_from_rodrigues(K, dist, rvec, tvec_m, names=(), size_wh=()) -> CameraRig:
+    """A rig from OpenCV-style extrinsics: Rodrigues ``rvec (V, 3)`` and ``tvec_m (V, 3)`` world->camera."""
+    import cv2
+
+    rvec = np.asarray(rvec, dtype=np.float64).reshape(-1, 3)
+    R = np.stack([cv2.Rodrigues(r)[0] for r in rvec])
+    return make_rig(K, dist, R, tvec_m, names, size_wh)
+
+
+# --------------------------------------------------------------------------------------------------
+# Undistortion
+# --------------------------------------------------------------------------------------------------
+
+def undistort_normalised(xy_d: jax.Array, dist: jax.Array, iterations: int = 10) -> jax.Array:
+    """Invert :func:`distort_normalised` by OpenCV's fixed-point iteration (``cv::undistortPoints``).
+
+    ``xy_d (..., 2)`` distorted normalised coordinates, ``dist (..., 5)`` broadcasting against
+    ``xy_d``'s leading axes. ``iterations`` is static (OpenCV's default criteria use 5).
+    """
+    k1, k2, p1, p2, k3 = (dist[..., i, None] for i in range(5))
+    x0, y0 = xy_d[..., 0:1], xy_d[..., 1:2]
+
+    def body(_, xy):
+        x, y = xy[..., 0:1], xy[..., 1:2]
+        r2 = x * x + y * y
+        icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+        dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        return jnp.concatenate([(x0 - dx) * icdist, (y0 - dy) * icdist], axis=-1)
+
+    return jax.lax.fori_loop(0, iterations, body, xy_d)
+
+
+def undistort_points(rig: CameraRig, uv_px: jax.Array, iterations: int = 10,
+                     has_points_axis: bool | None = None) -> jax.Array:
+    """Remove lens distortion from pixels: the ideal pinhole pixels of the same ``K``.
+
+    Equivalent to ``cv2.undistortPoints(uv, K, dist, None, None, K, (COUNT, iterations, 0))`` per
+    camera (OpenCV's default is 5 iterations; skew is honoured here, OpenCV ignores it). Jit-, vmap- and grad-friendly (fixed iterations).
+
+    Args:
+        rig: ``V`` cameras.
+        uv_px: ``(..., V, K, 2)`` (several points per view) or ``(..., V, 2)`` (one per view).
+        iterations: fixed-point iterations (static); 10 converge to < 1e-6 px for moderate distortion.
+        has_points_axis: which layout ``uv_px`` has; ``None`` guesses ``(..., V, K, 2)`` when axis -3
+            has size ``V``, else ``(..., V, 2)``. Pass it explicitly when the two are ambiguous.
+    Returns:
+        Undistorted pixels, same shape as ``uv_px``.
+    """
+    uv = jnp.asarray(uv_px)
+    V = rig.num_views
+    assert uv.shape[-1] == 2, f"uv_px must end with 2, got {uv.shape}"
+    if has_points_axis is None:
+        has_points_axis = uv.ndim >= 3 and uv.shape[-3] == V
+    axis = -3 if has_points_axis else -2
+    assert uv.ndim >= -axis and uv.shape[axis] == V, f"uv_px {uv.shape} has no view axis of size {V}"
+    expand = (lambda a: a[:, None]) if has_points_axis else (lambda a: a)
+    fx, fy = expand(rig.K[:, 0, 0]), expand(rig.K[:, 1, 1])
+    cx, cy, skew = expand(rig.K[:, 0, 2]), expand(rig.K[:, 1, 2]), expand(rig.K[:, 0, 1])
+    y = (uv[..., 1] - cy) / fy
+    x = (uv[..., 0] - cx - skew * y) / fx
+    dist = rig.dist[:, None, :] if has_points_axis else rig.dist
+    xy = undistort_normalised(jnp.stack([x, y], axis=-1), dist, iterations)
+    u = fx * xy[..., 0] + skew * xy[..., 1] + cx
+    v = fy * xy[..., 1] + cy
+    return jnp.stack([u, v], axis=-1)

@@ -1,0 +1,457 @@
+"""Calibration files -> :class:`~humar_jax.cameras.CameraRig`, and back.
+
+Formats read by :func:`read_calibration` (chosen by the file name):
+
+* Pose2Sim TOML (``.toml``): one table per camera with ``size = [w, h]``, ``matrix`` (3x3),
+  ``distortions`` (k1, k2, p1, p2[, k3]), ``rotation`` (Rodrigues, world->camera), ``translation``
+  (world->camera, metres), ``fisheye = false``; a ``[metadata]`` table is ignored.
+* Qualisys ``.qca.txt`` (XML): converted exactly as Pose2Sim's ``calib_qca_fun`` does (see
+  :func:`read_qca`), so it gives the cameras of the ``.toml`` Pose2Sim writes from it.
+* OpenCV FileStorage (``.yml``, ``.yaml``, ``.xml``): a stereo pair ``K1 D1 K2 D2 R T`` as
+  ``cv2.stereoCalibrate`` returns it (camera 1 is the world), or per-camera nodes
+  ``names``, ``K_<name>``, ``dist_<name>``, ``Rot_<name>`` (3x3) or ``R_<name>`` (Rodrigues or 3x3),
+  ``T_<name>``, optional ``size_<name>`` = ``[w, h]`` (EasyMocap / :func:`write_calibration_opencv`),
+  or one camera's ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``
+  (OpenCV's calibration sample; identity extrinsics unless ``rvec``/``tvec`` are present).
+* CMU Panoptic JSON (``calibration_*.json``): ``K``, ``distCoef`` (5), ``R``, ``t`` in centimetres;
+  HD cameras by default; converted to metres. The world frame is Panoptic's (y down), unchanged.
+
+Units: lengths must be metres. ``units=None`` refuses a calibration whose cameras are more than
+:data:`MAX_CAMERA_DISTANCE_M` from the world origin (almost surely millimetres) and says to pass
+``--units mm``; ``units="mm"`` / ``"cm"`` convert, ``units="m"`` accepts the file as metres without
+the check. Every rig is checked by :func:`~humar_jax.cameras.validate_rig` (a non-rotation is refused).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from humar_jax.cameras import CameraRig, make_rig, validate_rig
+from humar_jax.errors import CalibrationError, InputFileError
+
+#: A camera farther than this from the world origin means the file is not in metres.
+MAX_CAMERA_DISTANCE_M = 50.0
+UNIT_SCALE_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+
+def read_calibration(path, units: str | None = None, cameras: list[str] | None = None) -> CameraRig:
+    """Read a calibration file (format from its name, see the module docstring) as a checked rig.
+
+    Args:
+        path: ``.toml``, ``.qca.txt``, ``.yml``/``.yaml``/``.xml`` or Panoptic ``.json``.
+        units: length unit of the file's translations: ``None`` (metres, refusing millimetres),
+            ``"m"``, ``"cm"`` or ``"mm"``. Qualisys (mm) and Panoptic (cm) files have known units
+            and ignore ``None``.
+        cameras: names of the cameras to keep, in that order (default: all; Panoptic: all HD).
+    Raises:
+        InputFileError: missing, empty, truncated or malformed file (named in the message).
+        CalibrationError: unsupported model, wrong units, not a rotation, unknown camera name.
+    """
+    path = Path(path)
+    if units is not None and units not in UNIT_SCALE_TO_M:
+        raise CalibrationError(f"unknown length unit {units!r}: use one of {sorted(UNIT_SCALE_TO_M)}")
+    if not path.is_file():
+        raise InputFileError(f"calibration file not found: {path}")
+    if path.stat().st_size == 0:
+        raise InputFileError(f"calibration file is empty: {path}")
+    name = path.name.lower()
+    if name.endswith(".qca.txt"):
+        rig, known = read_qca(path), "m"
+    elif name.endswith(".toml"):
+        rig, known = _read_pose2sim_toml(path), None
+    elif name.endswith((".yml", ".yaml", ".xml")):
+        rig, known = _read_opencv(path), None
+    elif name.endswith(".json"):
+        rig, known = _read_panoptic_json(path, select_hd=cameras is None), "cm"
+    else:
+        raise InputFileError(f"{path}: unknown calibration format; expected .toml (Pose2Sim), .qca.txt "
+                             "(Qualisys), .yml/.yaml/.xml (OpenCV) or .json (CMU Panoptic)")
+    if known == "cm":  # Panoptic is always centimetres; an explicit unit overrides
+        rig = _scale(rig, UNIT_SCALE_TO_M[units or "cm"])
+    elif known is None:
+        if units is None:
+            _refuse_millimetres(rig, path)
+        else:
+            rig = _scale(rig, UNIT_SCALE_TO_M[units])
+    if cameras is not None:
+        rig = _select(rig, cameras, path)
+    return validate_rig(rig, source=str(path))
+
+
+# --------------------------------------------------------------------------------------------------
+# Pose2Sim TOML
+# --------------------------------------------------------------------------------------------------
+
+def _read_pose2sim_toml(path: Path) -> CameraRig:
+    import cv2
+
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: not a valid TOML file ({exc}); is it truncated?") from None
+    tables = {k: v for k, v in data.items() if k != "metadata" and isinstance(v, dict)}
+    if not tables:
+        raise InputFileError(f"{path}: no camera tables (expected [cam_01] ... with size, matrix, "
+                             "distortions, rotation, translation)")
+    names, K, D, R, T, S = [], [], [], [], [], []
+    for key, cam in tables.items():
+        where = f"{path}, camera [{key}]"
+        missing = [f for f in ("size", "matrix", "distortions", "rotation", "translation") if f not in cam]
+        if missing:
+            raise InputFileError(f"{where}: missing {', '.join(missing)}")
+        if cam.get("fisheye", False):
+            raise CalibrationError(f"{where}: fisheye = true; only the OpenCV pinhole model with "
+                                   "(k1, k2, p1, p2, k3) distortion is supported. Recalibrate with the "
+                                   "standard model or undistort the images first.")
+        size = _array(cam["size"], (2,), where, "size")
+        K.append(_array(cam["matrix"], (3, 3), where, "matrix"))
+        d = np.asarray(cam["distortions"], dtype=float).reshape(-1) if _numeric(cam["distortions"]) else None
+        if d is None or d.size not in (4, 5):
+            raise InputFileError(f"{where}: distortions must be 4 or 5 numbers (k1, k2, p1, p2[, k3])")
+        D.append(d if d.size == 5 else np.append(d, 0.0))
+        rot = np.asarray(cam["rotation"], dtype=float) if _numeric(cam["rotation"]) else np.zeros(0)
+        if rot.shape == (3,):
+            R.append(cv2.Rodrigues(rot)[0])
+        elif rot.shape == (3, 3):
+            R.append(rot)
+        else:
+            raise InputFileError(f"{where}: rotation must be a Rodrigues vector (3 numbers) or a 3x3 matrix")
+        T.append(_array(cam["translation"], (3,), where, "translation"))
+        S.append(tuple(size))
+        names.append(str(cam.get("name", key)))
+    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
+
+
+def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -> Path:
+    """Write ``rig`` as a Pose2Sim calibration TOML (Rodrigues rotations, metres); returns the path.
+
+    The file is written next to the target and renamed, so a failure never leaves half a file.
+    """
+    import cv2
+
+    path = Path(path)
+    validate_rig(rig)
+    K, D = np.asarray(rig.K, np.float64), np.asarray(rig.dist, np.float64)
+    R, T = np.asarray(rig.R_cam_world, np.float64), np.asarray(rig.t_cam_world_m, np.float64)
+    names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
+    sizes = rig.size_wh or tuple((int(round(2 * k[0, 2] + 1)), int(round(2 * k[1, 2] + 1))) for k in K)
+    lines = []
+    for i, name in enumerate(names):
+        rvec = cv2.Rodrigues(R[i])[0].reshape(3)
+        lines += [f"[{_toml_key(name)}]", f'name = "{name}"', f"size = {_fmt(np.asarray(sizes[i], float))}",
+                  f"matrix = {_fmt(K[i])}", f"distortions = {_fmt(D[i])}", f"rotation = {_fmt(rvec)}",
+                  f"translation = {_fmt(T[i])}", "fisheye = false", ""]
+    meta = {"adjusted": False, "error": 0.0, **(metadata or {})}
+    lines.append("[metadata]")
+    for k, v in meta.items():
+        value = str(v).lower() if isinstance(v, bool) else (repr(float(v)) if isinstance(v, (int, float))
+                                                              else json.dumps(str(v)))
+        lines.append(f"{_toml_key(k)} = {value}")
+    _atomic_write(path, "\n".join(lines) + "\n")
+    return path
+
+
+# --------------------------------------------------------------------------------------------------
+# Qualisys
+# --------------------------------------------------------------------------------------------------
+
+def read_qca(path, binning_factor: int = 1, pose2sim_distortion: bool = True) -> CameraRig:
+    """Read a Qualisys ``.qca.txt`` calibration as Pose2Sim's ``calib_qca_fun`` converts it.
+
+    Qualisys stores, per camera, the camera->world pose (``transform``: rotation ``r11..r33`` and the
+    camera position ``x, y, z`` in mm) and intrinsics in sensor sub-pixel units (64 per pixel).
+    Pose2Sim's conversion, reproduced here: ``fx = focalLengthU / 64 / binning``, ``cx =
+    centerPointU / 64 / binning - fov_video.left`` (same for v), size from ``fov_video``;
+    distortion coefficients are also divided by 64 and by the binning factor, as Pose2Sim does, so
+    that the rig equals Pose2Sim's TOML; ``pose2sim_distortion=False`` keeps Qualisys' raw
+    coefficients instead (a checkerboard calibration of the demo cameras finds k1, k2 of the
+    order of the raw values, k1 ~ -0.05, k2 ~ 0.15: see docs/cameras.md); ``R_cam_world = Rx(pi) @ M`` with ``M`` the ``r11..r33`` matrix read row by row
+    and ``t = -R_cam_world @ position_m`` (Qualisys cameras look along -z with y up; OpenCV's look
+    along +z with y down, hence the half-turn about x). Only cameras of model "video" or "none" are
+    kept, ordered by natural sort of their serial. A camera with a non-zero ``viewrotation`` is
+    refused (:class:`CalibrationError`).
+    """
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise InputFileError(f"{path}: not a valid Qualisys .qca.txt XML file ({exc}); is it truncated?") from None
+    cams = root.findall("cameras/camera")
+    if not cams:
+        raise InputFileError(f"{path}: no <cameras><camera> elements; is this a Qualisys calibration?")
+    half_turn_x = np.diag([1.0, -1.0, -1.0])
+    rows = []
+    for cam in cams:
+        serial = cam.get("serial", "")
+        if not any(m in cam.get("model", "").lower() for m in ("video", "none")):
+            continue  # marker-only cameras
+        where = f"{path}, camera {serial!r}"
+        if cam.get("viewrotation", "0") not in ("0", "0.0", ""):
+            raise CalibrationError(
+                f"{where}: viewrotation = {cam.get('viewrotation')}: the image of this camera is rotated "
+                "in QTM, and neither Pose2Sim nor humar-jax converts rotated views. Export the "
+                "calibration with the camera's native orientation (viewrotation 0).")
+        try:
+            fov, intr, tr = cam.find("fov_video"), cam.find("intrinsic"), cam.find("transform")
+            left, top = float(fov.get("left")), float(fov.get("top"))
+            w = (float(fov.get("right")) - left + 1) / binning_factor
+            h = (float(fov.get("bottom")) - top + 1) / binning_factor
+            g = lambda key: float(intr.get(key)) / 64 / binning_factor  # noqa: E731
+            gd = g if pose2sim_distortion else (lambda key: float(intr.get(key)))  # noqa: E731
+            K = np.array([[g("focalLengthU"), 0.0, g("centerPointU") - left],
+                          [0.0, g("focalLengthV"), g("centerPointV") - top], [0.0, 0.0, 1.0]])
+            D = np.array([gd("radialDistortion1"), gd("radialDistortion2"), gd("tangentalDistortion1"),
+                          gd("tangentalDistortion2"),
+                          0.0 if pose2sim_distortion else float(intr.get("radialDistortion3", 0.0))])
+            M = np.array([[float(tr.get(f"r{i}{j}")) for j in (1, 2, 3)] for i in (1, 2, 3)])
+            pos_m = np.array([float(tr.get(a)) for a in "xyz"]) / 1000.0
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise InputFileError(f"{where}: missing or malformed fov_video / intrinsic / transform ({exc})") from None
+        R = half_turn_x @ M
+        rows.append((serial, K, D, R, -R @ pos_m, (w, h)))
+    if not rows:
+        raise InputFileError(f"{path}: no video camera (model 'video' or 'none') in the file")
+    rows.sort(key=lambda r: _natural_key(r[0]))
+    names, K, D, R, T, S = zip(*rows)
+    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
+
+
+# --------------------------------------------------------------------------------------------------
+# OpenCV FileStorage
+# --------------------------------------------------------------------------------------------------
+
+def _read_opencv(path: Path) -> CameraRig:
+    import cv2
+
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except (cv2.error, SystemError) as exc:  # OpenCV's parser raises either on a truncated file
+        raise InputFileError(f"{path}: not a valid OpenCV FileStorage file ({str(exc).strip()}); "
+                             "is it truncated?") from None
+    if not fs.isOpened():
+        raise InputFileError(f"{path}: OpenCV cannot open it as a FileStorage YAML/XML file")
+    try:
+        def mat(key, required=True):
+            node = fs.getNode(key)
+            if node.empty() or node.isNone():
+                if required:
+                    raise InputFileError(f"{path}: missing node {key!r}")
+                return None
+            if node.isInt() or node.isReal():
+                return np.array([node.real()])
+            if node.isSeq():  # a plain sequence rather than an !!opencv-matrix
+                items = [node.at(i) for i in range(node.size())]
+                if not all(it.isInt() or it.isReal() for it in items):
+                    raise InputFileError(f"{path}: node {key!r} is not a sequence of numbers")
+                return np.array([it.real() for it in items])
+            m = node.mat() if node.isMap() else None
+            if m is None:
+                raise InputFileError(f"{path}: node {key!r} is not a matrix of numbers")
+            return np.asarray(m, dtype=np.float64)
+
+        def size(suffix=""):
+            for k in (f"size{suffix}", f"image_size{suffix}", f"imageSize{suffix}"):
+                m = mat(k, required=False)
+                if m is not None and m.size == 2:
+                    return tuple(m.reshape(2))
+            w, h = mat(f"W{suffix}", False), mat(f"H{suffix}", False)
+            if w is None and not suffix:
+                w, h = mat("image_width", False), mat("image_height", False)
+            if w is not None and h is not None:
+                return float(w.reshape(-1)[0]), float(h.reshape(-1)[0])
+            return None
+
+        def rotation(m, key):
+            if m.size == 3:
+                return cv2.Rodrigues(m.reshape(3))[0]
+            if m.size == 9:
+                return m.reshape(3, 3)
+            raise InputFileError(f"{path}: node {key!r} must be a Rodrigues vector (3) or a 3x3 matrix")
+
+        if not fs.getNode("K1").empty():  # stereo pair: camera 1 defines the world
+            K = [mat("K1"), mat("K2")]
+            D = [_dist5(mat("D1"), path, "D1"), _dist5(mat("D2"), path, "D2")]
+            R = [np.eye(3), rotation(mat("R"), "R")]
+            T = [np.zeros(3), mat("T").reshape(3)]
+            names, S = ["cam_01", "cam_02"], [size("1") or size(), size("2") or size()]
+        elif not fs.getNode("names").empty():
+            node = fs.getNode("names")
+            names = [node.at(i).string() for i in range(node.size())]
+            K, D, R, T, S = [], [], [], [], []
+            for n in names:
+                K.append(mat(f"K_{n}"))
+                d = mat(f"dist_{n}", False)
+                D.append(_dist5(d if d is not None else mat(f"D_{n}"), path, f"dist_{n}"))
+                rot = mat(f"Rot_{n}", False)
+                R.append(rot.reshape(3, 3) if rot is not None else rotation(mat(f"R_{n}"), f"R_{n}"))
+                T.append(mat(f"T_{n}").reshape(3))
+                S.append(size(f"_{n}"))
+        elif not fs.getNode("camera_matrix").empty():
+            names = ["cam_01"]
+            K = [mat("camera_matrix")]
+            D = [_dist5(mat("distortion_coefficients"), path, "distortion_coefficients")]
+            rv, tv = mat("rvec", False), mat("tvec", False)
+            R = [rotation(rv, "rvec") if rv is not None else np.eye(3)]
+            T = [tv.reshape(3) if tv is not None else np.zeros(3)]
+            S = [size()]
+        else:
+            raise InputFileError(f"{path}: no known layout: expected a stereo pair (K1, D1, K2, D2, R, T), "
+                                 "per-camera nodes (names, K_<name>, dist_<name>, R_<name>/Rot_<name>, "
+                                 "T_<name>) or camera_matrix + distortion_coefficients")
+    except (cv2.error, SystemError) as exc:
+        raise InputFileError(f"{path}: malformed OpenCV FileStorage content ({str(exc).strip()})") from None
+    finally:
+        fs.release()
+    for i, k in enumerate(K):
+        if k.shape != (3, 3):
+            raise InputFileError(f"{path}: camera {names[i]!r}: K must be 3x3, got {k.shape}")
+    # image size unknown -> twice the principal point (as Pose2Sim does for EasyMocap files)
+    S = [s if s is not None else (2 * k[0, 2] + 1, 2 * k[1, 2] + 1) for s, k in zip(S, K)]
+    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
+
+
+def write_calibration_opencv(path, rig: CameraRig) -> Path:
+    """Write ``rig`` as OpenCV FileStorage (YAML or XML by extension): ``names``, ``K_<n>``,
+    ``dist_<n>`` (1x5), ``Rot_<n>`` (3x3), ``R_<n>`` (Rodrigues 3x1), ``T_<n>`` (3x1, metres),
+    ``size_<n>`` (``[w, h]``)."""
+    import cv2
+
+    path = Path(path)
+    validate_rig(rig)
+    names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
+    tmp = path.with_name(path.name + ".tmp" + path.suffix)
+    fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
+    if not fs.isOpened():
+        raise InputFileError(f"cannot write {path}")
+    fs.startWriteStruct("names", cv2.FILE_NODE_SEQ)
+    for n in names:
+        fs.write("", n)
+    fs.endWriteStruct()
+    for i, n in enumerate(names):
+        R = np.asarray(rig.R_cam_world[i], np.float64)
+        fs.write(f"K_{n}", np.asarray(rig.K[i], np.float64))
+        fs.write(f"dist_{n}", np.asarray(rig.dist[i], np.float64).reshape(1, 5))
+        fs.write(f"Rot_{n}", R)
+        fs.write(f"R_{n}", cv2.Rodrigues(R)[0])
+        fs.write(f"T_{n}", np.asarray(rig.t_cam_world_m[i], np.float64).reshape(3, 1))
+        if rig.size_wh:
+            fs.write(f"size_{n}", np.asarray(rig.size_wh[i], np.float64).reshape(1, 2))
+    fs.release()
+    tmp.replace(path)
+    return path
+
+
+# --------------------------------------------------------------------------------------------------
+# CMU Panoptic
+# --------------------------------------------------------------------------------------------------
+
+def _read_panoptic_json(path: Path, select_hd: bool) -> CameraRig:
+    """Panoptic calibration in its native centimetres (scaled to metres by the caller)."""
+    try:
+        data = json.loads(path.read_text())
+        cams = data["cameras"]
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: not valid JSON ({exc}); is it truncated?") from None
+    except (KeyError, TypeError):
+        raise InputFileError(f"{path}: no 'cameras' list; is this a CMU Panoptic calibration_*.json?") from None
+    if select_hd:
+        cams = [c for c in cams if c.get("type") == "hd"]
+    if not cams:
+        raise InputFileError(f"{path}: no {'HD ' if select_hd else ''}cameras in the file")
+    names, K, D, R, T, S = [], [], [], [], [], []
+    for c in cams:
+        try:
+            names.append(str(c["name"]))
+            K.append(np.asarray(c["K"], dtype=float).reshape(3, 3))
+            D.append(_dist5(np.asarray(c["distCoef"], dtype=float), path, f"{c['name']}.distCoef"))
+            R.append(np.asarray(c["R"], dtype=float).reshape(3, 3))
+            T.append(np.asarray(c["t"], dtype=float).reshape(3))
+            S.append(tuple(np.asarray(c["resolution"], dtype=float).reshape(2)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputFileError(f"{path}: camera {c.get('name', '?')!r}: missing or malformed "
+                                 f"K / distCoef / R / t / resolution ({exc})") from None
+    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
+
+
+# --------------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------------
+
+def _refuse_millimetres(rig: CameraRig, path: Path) -> None:
+    dist_m = np.linalg.norm(np.asarray(rig.camera_centres_world_m(), np.float64), axis=-1)
+    far = float(np.nanmax(dist_m)) if dist_m.size else 0.0
+    if far > MAX_CAMERA_DISTANCE_M:
+        raise CalibrationError(
+            f"{path}: a camera is {far:.0f} length units from the world origin; lengths must be metres "
+            f"and no camera is expected beyond {MAX_CAMERA_DISTANCE_M:.0f} m, so this calibration is "
+            "most likely in millimetres. Pass `--units mm` (read_calibration(..., units='mm')) to "
+            "convert it, or `--units m` if it really is in metres.")
+
+
+def _scale(rig: CameraRig, factor: float) -> CameraRig:
+    if factor == 1.0:
+        return rig
+    import dataclasses
+
+    return dataclasses.replace(rig, t_cam_world_m=rig.t_cam_world_m * factor)
+
+
+def _select(rig: CameraRig, cameras, path: Path) -> CameraRig:
+    index = {n: i for i, n in enumerate(rig.names)}
+    unknown = [c for c in cameras if c not in index]
+    if unknown:
+        raise CalibrationError(f"{path}: no camera named {', '.join(map(repr, unknown))}; "
+                               f"available: {', '.join(rig.names)}")
+    return rig.select([index[c] for c in cameras])
+
+
+def _dist5(d, path, key) -> np.ndarray:
+    d = np.asarray(d, dtype=float).reshape(-1)
+    if d.size < 4:
+        raise InputFileError(f"{path}: {key} must have at least 4 distortion terms, got {d.size}")
+    if d.size > 5 and np.any(d[5:] != 0):
+        raise CalibrationError(f"{path}: {key} has {d.size} distortion terms with non-zero rational / "
+                               "thin-prism coefficients; only (k1, k2, p1, p2, k3) are supported. "
+                               "Recalibrate without CALIB_RATIONAL_MODEL / CALIB_THIN_PRISM_MODEL.")
+    return np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
+
+
+def _numeric(value) -> bool:
+    try:
+        return np.asarray(value, dtype=float).size > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def _array(value, shape, where, key) -> np.ndarray:
+    if not _numeric(value) or np.asarray(value, dtype=float).shape != shape:
+        raise InputFileError(f"{where}: {key} must be numbers of shape {shape}, got {value!r}")
+    return np.asarray(value, dtype=float)
+
+
+def _natural_key(s: str):
+    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
+
+
+def _fmt(a) -> str:
+    """A number or nested array as a TOML value (full float64 precision)."""
+    return "[ " + ", ".join(_fmt(x) for x in a) + "]" if np.ndim(a) else repr(float(a))
+
+
+def _toml_key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
