@@ -1,0 +1,435 @@
+"""LSTM marker augmenter (OpenCap v0.3) in JAX: keypoints -> 43 anatomical ``_study`` markers.
+
+The network is OpenCap's (Falisse et al.), as shipped with Pose2Sim: two independent parts,
+
+* **lower**: 15 keypoints (Neck, shoulders, hips, knees, ankles, heels, toes) -> 4 stacked
+  LSTM(128) -> dense 105 = 35 markers (pelvis, legs, feet, trunk, hip joint centres);
+* **upper**: 7 keypoints (Neck, shoulders, elbows, wrists) -> 5 stacked LSTM(128) -> dense 24 =
+  8 markers (elbow and wrist epicondyles / styloids).
+
+Per frame and part, the input vector is ``[(kp - mid_hip) / height (3F values), height_m,
+mass_kg]``, z-scored with the part's ``mean``/``std``; the output is ``marker = y * height +
+mid_hip``, with ``mid_hip = (RHip + LHip) / 2``. These statistics live in OpenSim's Y-up frame;
+:func:`model_from_world` / :func:`world_from_model` are the one place where the Z-up world is
+turned into it and back.
+
+The LSTM is causal, so the library runs it **streaming**: :func:`init_state` and :func:`step`
+carry every layer's ``(h, c)`` from frame to frame, exactly equal to running the whole sequence
+(:func:`augment_sequence`). OpenCap and rt-cosmik instead re-run a fresh network over the last 30
+frames at every frame; :func:`augment_windowed` reproduces that mode for comparison.
+
+A frame whose keypoints (or height/mass) are not finite is *flagged*: that part's markers are NaN
+for the frame and its LSTM state is held unchanged, so the next valid frame continues from the
+last valid one (the state is never poisoned by NaN).
+
+Weights are installed once with ``humar augmenter install`` (:mod:`humar_jax.augmenter_weights`)
+and loaded with :func:`load_augmenter`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from humar_jax.data.trc import world_from_yup, yup_from_world
+from humar_jax.errors import HumarError
+from humar_jax.skeletons import HALPE26
+
+MODEL_VERSION = "v0.3"
+HIDDEN = 128
+
+LOWER_FEATURES: tuple[str, ...] = (
+    "Neck", "RShoulder", "LShoulder", "RHip", "LHip", "RKnee", "LKnee",
+    "RAnkle", "LAnkle", "RHeel", "LHeel", "RSmallToe", "LSmallToe", "RBigToe", "LBigToe",
+)  # fmt: skip
+LOWER_RESPONSES: tuple[str, ...] = (
+    "r.ASIS_study", "L.ASIS_study", "r.PSIS_study", "L.PSIS_study",
+    "r_knee_study", "r_mknee_study", "r_ankle_study", "r_mankle_study",
+    "r_toe_study", "r_5meta_study", "r_calc_study",
+    "L_knee_study", "L_mknee_study", "L_ankle_study", "L_mankle_study",
+    "L_toe_study", "L_calc_study", "L_5meta_study",
+    "r_shoulder_study", "L_shoulder_study", "C7_study",
+    "r_thigh1_study", "r_thigh2_study", "r_thigh3_study",
+    "L_thigh1_study", "L_thigh2_study", "L_thigh3_study",
+    "r_sh1_study", "r_sh2_study", "r_sh3_study", "L_sh1_study", "L_sh2_study", "L_sh3_study",
+    "RHJC_study", "LHJC_study",
+)  # fmt: skip
+UPPER_FEATURES: tuple[str, ...] = ("Neck", "RShoulder", "LShoulder", "RElbow", "LElbow", "RWrist", "LWrist")
+UPPER_RESPONSES: tuple[str, ...] = (
+    "r_lelbow_study", "r_melbow_study", "r_lwrist_study", "r_mwrist_study",
+    "L_lelbow_study", "L_melbow_study", "L_lwrist_study", "L_mwrist_study",
+)  # fmt: skip
+#: The 43 augmented markers, in output order (lower then upper), as in Pose2Sim's ``*_LSTM.trc``.
+AUGMENTED_MARKERS: tuple[str, ...] = LOWER_RESPONSES + UPPER_RESPONSES
+LOWER_LAYERS = 4
+UPPER_LAYERS = 5
+
+# Plausible subject sizes; outside them the value is almost surely in the wrong unit.
+HEIGHT_RANGE_M = (0.5, 2.6)
+MASS_RANGE_KG = (10.0, 300.0)
+
+# Rotation taking world (Z-up) coordinates to the model's Y-up frame, derived from the TRC helpers
+# so that the augmenter and the TRC reader/writer can never disagree: p_model = R @ p_world.
+R_MODEL_WORLD = np.asarray(yup_from_world(np.eye(3)), dtype=np.float64).T
+assert np.allclose(R_MODEL_WORLD.T, np.asarray(world_from_yup(np.eye(3))).T)
+
+_RHIP = HALPE26.index("RHip")
+_LHIP = HALPE26.index("LHip")
+
+
+def model_from_world(p_world_m: jax.Array) -> jax.Array:
+    """World Z-up ``(..., 3)`` -> the augmenter's Y-up (OpenSim) frame, ``(..., 3)``."""
+    return jnp.asarray(p_world_m) @ jnp.asarray(R_MODEL_WORLD.T, dtype=jnp.result_type(p_world_m, jnp.float32))
+
+
+def world_from_model(p_model_m: jax.Array) -> jax.Array:
+    """The augmenter's Y-up frame ``(..., 3)`` -> world Z-up, ``(..., 3)`` (inverse of :func:`model_from_world`)."""
+    return jnp.asarray(p_model_m) @ jnp.asarray(R_MODEL_WORLD, dtype=jnp.result_type(p_model_m, jnp.float32))
+
+
+# ----------------------------------------------------------------------------------------------
+# Flax network
+# ----------------------------------------------------------------------------------------------
+
+
+def _keras_bias_init(key, shape, dtype=jnp.float32):
+    """Keras' LSTM bias init (``unit_forget_bias``): zeros, forget gate 1."""
+    h = shape[0] // 4
+    return jnp.zeros(shape, dtype).at[h : 2 * h].set(1.0)
+
+
+class KerasLSTMCell(nn.Module):
+    """One LSTM layer with Keras' gate order and activations, so OpenCap's weights load as they are.
+
+    ``z = [x, h] @ kernel + bias`` with ``kernel (F + H, 4H)`` = Keras' ``kernel (F, 4H)`` stacked
+    on its ``recurrent_kernel (H, 4H)`` (one matrix-vector product per layer instead of two: 1.6x
+    faster per frame on CPU), ``bias (4H,)``, gates in Keras order ``i, f, c, o``; sigmoid gates
+    and tanh cell activation (Keras 2 defaults, checked against the ONNX graph).
+    """
+
+    hidden: int = HIDDEN
+
+    @nn.compact
+    def __call__(self, carry: tuple[jax.Array, jax.Array], x: jax.Array):
+        h, c = carry
+        n_in = x.shape[-1]
+
+        def init(key, shape, dtype=jnp.float32):
+            k1, k2 = jax.random.split(key)
+            w_x = nn.initializers.glorot_uniform()(k1, (n_in, shape[1]), dtype)
+            w_h = nn.initializers.orthogonal()(k2, (self.hidden, shape[1]), dtype)
+            return jnp.concatenate([w_x, w_h], axis=0)
+
+        kernel = self.param("kernel", init, (n_in + self.hidden, 4 * self.hidden))
+        bias = self.param("bias", _keras_bias_init, (4 * self.hidden,))
+        z = jnp.concatenate([x, h], axis=-1) @ kernel + bias
+        i, f, g, o = jnp.split(z, 4, axis=-1)
+        c_new = jax.nn.sigmoid(f) * c + jax.nn.sigmoid(i) * jnp.tanh(g)
+        h_new = jax.nn.sigmoid(o) * jnp.tanh(c_new)
+        return (h_new, c_new), h_new
+
+
+class AugmenterLSTM(nn.Module):
+    """``num_layers`` stacked :class:`KerasLSTMCell` then a linear dense layer, one frame at a time."""
+
+    num_layers: int
+    num_outputs: int
+    hidden: int = HIDDEN
+
+    @nn.compact
+    def __call__(self, carry: tuple, x: jax.Array):
+        """``carry``: per layer ``(h, c)`` each ``(..., H)``; ``x (..., F)`` -> ``(carry, y (..., num_outputs))``."""
+        new = []
+        for i in range(self.num_layers):
+            layer_carry, x = KerasLSTMCell(self.hidden, name=f"lstm_{i}")(carry[i], x)
+            new.append(layer_carry)
+        return tuple(new), nn.Dense(self.num_outputs, name="dense")(x)
+
+
+# ----------------------------------------------------------------------------------------------
+# Pytrees
+# ----------------------------------------------------------------------------------------------
+
+
+@partial(jax.tree_util.register_dataclass)
+@dataclass(frozen=True)
+class AugmenterPart:
+    """One network (lower or upper body) with its input statistics.
+
+    Attributes:
+        params: Flax parameters of :class:`AugmenterLSTM` (``{"lstm_0": ..., "dense": ...}``).
+        mean, std: ``(3F + 2,)`` z-score statistics of the input vector.
+        name: ``"lower"``, ``"upper"`` or a user's name (static).
+        feature_names: the F input keypoints (HALPE26 names, static).
+        response_names: the R output markers (static).
+        num_layers, hidden: architecture (static).
+    """
+
+    params: dict
+    mean: jax.Array
+    std: jax.Array
+    name: str = field(metadata=dict(static=True))
+    feature_names: tuple[str, ...] = field(metadata=dict(static=True))
+    response_names: tuple[str, ...] = field(metadata=dict(static=True))
+    num_layers: int = field(metadata=dict(static=True))
+    hidden: int = field(default=HIDDEN, metadata=dict(static=True))
+
+    @property
+    def net(self) -> AugmenterLSTM:
+        return AugmenterLSTM(self.num_layers, 3 * len(self.response_names), self.hidden)
+
+
+@partial(jax.tree_util.register_dataclass)
+@dataclass(frozen=True)
+class Augmenter:
+    """The augmenter: its parts, run side by side; outputs concatenated in part order."""
+
+    parts: tuple[AugmenterPart, ...]
+    source: str = field(default="", metadata=dict(static=True))
+
+    @property
+    def marker_names(self) -> tuple[str, ...]:
+        return tuple(n for p in self.parts for n in p.response_names)
+
+
+def load_augmenter(weights_dir: str | Path | None = None) -> Augmenter:
+    """Load the installed OpenCap v0.3 augmenter (lower + upper).
+
+    Args:
+        weights_dir: folder holding ``v0.3_lower/`` and ``v0.3_upper/`` as written by
+            ``humar augmenter install``; default ``humar_jax.paths.cache_dir() / "augmenter"``.
+    Raises:
+        MissingWeightsError: naming ``humar augmenter install`` when they are not there.
+    """
+    from humar_jax.augmenter_weights import load_installed
+
+    return load_installed(weights_dir)
+
+
+# ----------------------------------------------------------------------------------------------
+# Kernels
+# ----------------------------------------------------------------------------------------------
+
+
+def _features(part: AugmenterPart, kp_model_m: jax.Array, mid_m: jax.Array, height_m, mass_kg):
+    """``(..., 26, 3)`` model-frame keypoints -> z-scored input ``(..., 3F + 2)``."""
+    idx = np.asarray(HALPE26.indices(part.feature_names))
+    rel = (kp_model_m[..., idx, :] - mid_m[..., None, :]) / height_m[..., None, None]
+    batch = rel.shape[:-2]
+    x = jnp.concatenate(
+        [
+            rel.reshape(*batch, 3 * len(idx)),
+            jnp.broadcast_to(height_m, batch)[..., None],
+            jnp.broadcast_to(mass_kg, batch)[..., None],
+        ],
+        axis=-1,
+    )
+    return (x - part.mean) / part.std
+
+
+def _part_step(part: AugmenterPart, packed, kp_model_m, mid_m, height_m, mass_kg):
+    """One frame of one part; ``packed (L, 2, ..., H)`` state (``[:, 0]`` = h, ``[:, 1]`` = c).
+
+    Returns ``(packed, markers_model_m (..., R, 3), valid (...,))``. The state is one array per
+    part rather than 2L small ones: fewer buffers per call (about 20 us per frame on CPU).
+    """
+    x = _features(part, kp_model_m, mid_m, height_m, mass_kg)
+    valid = jnp.all(jnp.isfinite(x), axis=-1)
+    x_safe = jnp.where(valid[..., None], x, 0.0)
+    carry = tuple((packed[i, 0], packed[i, 1]) for i in range(part.num_layers))
+    new_carry, y = part.net.apply({"params": part.params}, carry, x_safe)
+    new_packed = jnp.stack([jnp.stack(hc) for hc in new_carry])
+    new_carry = jnp.where(valid[..., None], new_packed, packed)
+    y = y.reshape(*y.shape[:-1], len(part.response_names), 3)
+    markers = y * height_m[..., None, None] + mid_m[..., None, :]
+    markers = jnp.where(valid[..., None, None], markers, jnp.nan)
+    return new_carry, markers, valid
+
+
+def _step_kernel(aug: Augmenter, state, kp_world_m, height_m, mass_kg):
+    """All parts, one frame: ``(state, (..., 26, 3)) -> (state, (..., M, 3), valid (..., P))``."""
+    dtype = jnp.float32
+    kp_world_m = jnp.asarray(kp_world_m, dtype)
+    height_m = jnp.asarray(height_m, dtype)
+    mass_kg = jnp.asarray(mass_kg, dtype)
+    batch = kp_world_m.shape[:-2]
+    height_m = jnp.broadcast_to(height_m, batch)
+    mass_kg = jnp.broadcast_to(mass_kg, batch)
+    kp = model_from_world(kp_world_m)
+    mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
+    new_state, outs, flags = [], [], []
+    for part, carry in zip(aug.parts, state):
+        c, m, v = _part_step(part, carry, kp, mid, height_m, mass_kg)
+        new_state.append(c)
+        outs.append(m)
+        flags.append(v)
+    markers_world = world_from_model(jnp.concatenate(outs, axis=-2))
+    return tuple(new_state), markers_world, jnp.stack(flags, axis=-1)
+
+
+@jax.jit
+def _step_jit(aug, state, kp_world_m, height_m, mass_kg):
+    return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)
+
+
+def _scan_kernel(aug, state, kp_seq_world_m, height_m, mass_kg):
+    """Time axis ``-3`` of ``(..., T, 26, 3)``. Returns ``(state, (..., T, M, 3), (..., T, P))``."""
+    kp_t = jnp.moveaxis(jnp.asarray(kp_seq_world_m, jnp.float32), -3, 0)
+
+    def body(s, kp):
+        s, m, f = _step_kernel(aug, s, kp, height_m, mass_kg)
+        return s, (m, f)
+
+    state, (m, f) = jax.lax.scan(body, state, kp_t)
+    return state, jnp.moveaxis(m, 0, -3), jnp.moveaxis(f, 0, -2)
+
+
+@jax.jit
+def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
+    batch = kp_seq_world_m.shape[:-3]
+    state = init_state(aug, batch)
+    return _scan_kernel(aug, state, kp_seq_world_m, height_m, mass_kg)
+
+
+@partial(jax.jit, static_argnames="window")
+def _windowed_jit(aug, kp_seq_world_m, height_m, mass_kg, window: int):
+    t_len = kp_seq_world_m.shape[0]
+    pad = jnp.full((window - 1, *kp_seq_world_m.shape[1:]), jnp.nan, jnp.float32)
+    padded = jnp.concatenate([pad, jnp.asarray(kp_seq_world_m, jnp.float32)], axis=0)
+    idx = jnp.arange(t_len)[:, None] + jnp.arange(window)[None, :]  # (T, W)
+    windows = padded[idx]  # (T, W, 26, 3): window t ends at frame t
+    state = init_state(aug, (t_len,))
+    _, m, f = _scan_kernel(aug, state, windows, height_m, mass_kg)
+    return m[:, -1], f[:, -1]
+
+
+# ----------------------------------------------------------------------------------------------
+# Public API
+# ----------------------------------------------------------------------------------------------
+
+
+def check_subject(height_m, mass_kg) -> None:
+    """Refuse heights/masses in the wrong unit (e.g. 172 cm passed as metres) with a clear message.
+
+    Only checks concrete values; traced values (inside ``jit``) pass through.
+    """
+    for value, (lo, hi), what, hint in (
+        (height_m, HEIGHT_RANGE_M, "height", "metres: 1.72, not 172 (cm) or 1720 (mm)"),
+        (mass_kg, MASS_RANGE_KG, "mass", "kilograms, e.g. 70"),
+    ):
+        if isinstance(value, (int, float)):  # the common case, kept cheap for the per-frame step
+            if lo <= value <= hi:
+                continue
+            v = np.asarray(value, dtype=float)
+        elif isinstance(value, jax.core.Tracer):
+            continue
+        else:
+            v = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise HumarError(f"subject {what} must be a finite number, got {value!r}")
+        if np.any(v < lo) or np.any(v > hi):
+            bad = v[(v < lo) | (v > hi)].ravel()[0]
+            raise HumarError(f"subject {what} {bad:g} is outside [{lo:g}, {hi:g}]: give it in {hint}")
+
+
+def init_state(aug: Augmenter, batch_shape: tuple[int, ...] = ()) -> tuple:
+    """Zero LSTM state: per part one float32 array ``(layers, 2, *batch_shape, hidden)``.
+
+    ``state[p][l, 0]`` is layer ``l``'s hidden state ``h`` and ``state[p][l, 1]`` its cell ``c``.
+    """
+    return tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
+
+
+def _check_kp(kp, lead: int) -> None:
+    shape = np.shape(kp)
+    if len(shape) < 2 + lead or shape[-2:] != (HALPE26.size, 3):
+        raise ValueError(f"keypoints must be (..., {'T, ' if lead else ''}{HALPE26.size}, 3) HALPE26 order, got {shape}")
+
+
+def step_flagged(aug: Augmenter, state, keypoints_world_m, height_m, mass_kg):
+    """One streaming frame, with validity flags.
+
+    Args:
+        state: from :func:`init_state` or a previous step.
+        keypoints_world_m: ``(..., 26, 3)`` HALPE26 order, world Z-up metres (NaN = missing).
+        height_m, mass_kg: scalars or ``(...)`` per stream.
+    Returns:
+        ``(state, markers_world_m (..., 43, 3), valid (..., P))``: ``valid[..., p]`` is False where
+        part ``p`` (0 lower, 1 upper) lacked a finite input this frame; its markers are then NaN
+        and its state was held.
+    """
+    _check_kp(keypoints_world_m, 0)
+    check_subject(height_m, mass_kg)
+    return _step_jit(aug, state, keypoints_world_m, height_m, mass_kg)
+
+
+def step(aug: Augmenter, state, keypoints_world_m, height_m, mass_kg):
+    """One streaming frame: ``(state, keypoints (..., 26, 3)) -> (state, markers_world_m (..., 43, 3))``.
+
+    Markers are in :attr:`Augmenter.marker_names` order (``AUGMENTED_MARKERS`` for the installed
+    model). See :func:`step_flagged` for the per-part validity flags.
+    """
+    state, markers, _ = step_flagged(aug, state, keypoints_world_m, height_m, mass_kg)
+    return state, markers
+
+
+def augment_sequence(aug: Augmenter, keypoints_world_m, height_m, mass_kg, return_valid: bool = False):
+    """Whole sequence ``(..., T, 26, 3)`` -> markers ``(..., T, 43, 3)`` from a zero state (= streaming)."""
+    _check_kp(keypoints_world_m, 1)
+    check_subject(height_m, mass_kg)
+    _, markers, valid = _sequence_jit(aug, jnp.asarray(keypoints_world_m, jnp.float32), height_m, mass_kg)
+    return (markers, valid) if return_valid else markers
+
+
+def augment_windowed(aug: Augmenter, keypoints_world_m, height_m, mass_kg, window: int = 30):
+    """OpenCap / rt-cosmik mode: frame ``t``'s markers from a fresh run over frames ``t-window+1 .. t``.
+
+    ``keypoints_world_m (T, 26, 3)`` -> ``(T, 43, 3)``; the first ``window - 1`` frames use the
+    frames available. Costs ``window`` LSTM steps per frame instead of one.
+    """
+    _check_kp(keypoints_world_m, 1)
+    if np.ndim(keypoints_world_m) != 3:
+        raise ValueError("augment_windowed takes one sequence (T, 26, 3)")
+    if window < 1:
+        raise ValueError(f"window must be >= 1 frame, got {window}")
+    check_subject(height_m, mass_kg)
+    markers, _ = _windowed_jit(aug, jnp.asarray(keypoints_world_m, jnp.float32), height_m, mass_kg, window)
+    return markers
+
+
+def neck_fill(names: tuple[str, ...] | list[str], p_world_m: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Pose2Sim's convention for a keypoint set without ``Neck``: the mid-shoulder point (NumPy).
+
+    ``p_world_m (T, K, 3)`` -> names and positions with ``Neck`` appended when it was missing.
+    """
+    names = list(names)
+    if "Neck" in names or not {"RShoulder", "LShoulder"} <= set(names):
+        return names, p_world_m
+    neck = 0.5 * (p_world_m[:, names.index("RShoulder")] + p_world_m[:, names.index("LShoulder")])
+    return names + ["Neck"], np.concatenate([p_world_m, neck[:, None]], axis=1)
+
+
+def halpe26_from_named(names: tuple[str, ...] | list[str], p_world_m: np.ndarray, parts: tuple[AugmenterPart, ...]) -> np.ndarray:
+    """Named keypoints ``(T, K, 3)`` (any Pose2Sim/OpenCap set) -> ``(T, 26, 3)`` HALPE26, NaN where absent.
+
+    Raises a :class:`HumarError` naming the keypoints the augmenter needs and the file lacks.
+    """
+    names, p_world_m = neck_fill(names, np.asarray(p_world_m, dtype=float))
+    need = {"RHip", "LHip"} | {n for p in parts for n in p.feature_names}
+    missing = sorted(need - set(names))
+    if missing:
+        raise HumarError(
+            f"the marker augmenter needs keypoints {', '.join(missing)}, which the input lacks "
+            "(it takes Pose2Sim / OpenCap names: BODY_25(B), HALPE_26 and similar sets with feet)"
+        )
+    out = np.full((p_world_m.shape[0], HALPE26.size, 3), np.nan)
+    for i, n in enumerate(HALPE26.names):
+        if n in names:
+            out[:, i] = p_world_m[:, names.index(n)]
+    return out

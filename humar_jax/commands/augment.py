@@ -1,0 +1,73 @@
+"""``humar augment``: keypoint TRC -> TRC of the keypoints plus the 43 augmented ``_study`` markers."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--trc", required=True, help="input TRC of named keypoints (Pose2Sim / OpenCap names)")
+    parser.add_argument("--height", type=float, required=True, help="subject height in metres (e.g. 1.72)")
+    parser.add_argument("--mass", type=float, required=True, help="subject mass in kg (e.g. 70)")
+    parser.add_argument("--out", required=True, help="output TRC: the input keypoints followed by the markers")
+    parser.add_argument("--up", choices=("y", "z"), default=None, help="input up axis (detected when omitted)")
+    parser.add_argument(
+        "--feet-on-floor",
+        action="store_true",
+        help="Pose2Sim's visual offset: shift every point vertically so that the lowest augmented "
+        "marker over the trial sits at 10 mm (non-causal; off by default)",
+    )
+    parser.add_argument("--window", type=int, default=0, help="re-run a fresh network over the last N frames "
+                        "at each frame (OpenCap's real-time mode) instead of streaming; 0 = streaming")
+    parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
+    parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from humar_jax import augmenter as A
+    from humar_jax.data.trc import read_trc_world, write_trc
+
+    A.check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
+    if args.model:
+        from humar_jax.augmenter_train import load_trained
+
+        aug = load_trained(args.model)
+    else:
+        aug = A.load_augmenter(args.weights)
+    trc, p_world, up = read_trc_world(args.trc, args.up)
+    if args.up is not None:
+        import sys
+
+        from humar_jax.data.trc import detect_up_axis
+
+        guess = detect_up_axis(trc.names, trc.xyz)
+        if guess is not None and guess != up:
+            print(f"warning: --up {up} given, but the keypoints look {guess.upper()}-up", file=sys.stderr)
+    kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
+    if args.window > 0:
+        markers = np.asarray(A.augment_windowed(aug, kp, args.height, args.mass, window=args.window), dtype=float)
+    else:
+        markers, valid = A.augment_sequence(aug, kp, args.height, args.mass, return_valid=True)
+        markers = np.asarray(markers, dtype=float)
+    # An input that already holds augmented markers (e.g. OpenCap's PostAugmentation TRC): replace them.
+    keep = [i for i, n in enumerate(trc.names) if n not in set(aug.marker_names)]
+    replaced = len(trc.names) - len(keep)
+    out = np.concatenate([p_world[:, keep], markers], axis=1)
+    shift = 0.0
+    if args.feet_on_floor:
+        shift = float(np.nanmin(markers[..., 2])) - 0.01
+        out[..., 2] -= shift
+    names = [trc.names[i] for i in keep] + list(aug.marker_names)
+    write_trc(args.out, names, out, trc.rate_hz, up=up, units=trc.units, start_frame=int(trc.frame_numbers[0]))
+    flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
+    print(
+        f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "
+        f"({up.upper()}-up, {trc.units})"
+        + (f", replacing {replaced} input markers of the same names" if replaced else "")
+        + (f", {flagged} frames flagged (missing keypoints: NaN markers)" if flagged else "")
+        + (f", shifted down {shift * 1e3:.1f} mm (feet on floor)" if args.feet_on_floor else "")
+    )
+    return 0
