@@ -1,0 +1,262 @@
+"""`humar triangulate` end to end: Pose2Sim's real session, a synthetic session with known 3D truth,
+OpenPose JSON / CSV readers, and every kind of bad input through ``humar_jax.cli.main``."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import require
+from humar_jax import cameras, skeletons
+from humar_jax.calib_io import write_calibration_toml
+from humar_jax.cli import main
+from humar_jax.data import openpose_json
+from humar_jax.data.csv_io import KeypointTable, read_keypoints_csv, write_keypoints_csv
+from humar_jax.data.trc import read_trc, read_trc_world
+from humar_jax.errors import InputFileError
+
+N_FRAMES = 12
+SKEL = skeletons.BODY25B
+
+
+# ------------------------------------------------------------------------------------------------
+# Pose2Sim acceptance
+# ------------------------------------------------------------------------------------------------
+
+def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
+    demo = shared_data / "pose2sim_demo"
+    trial = demo / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
+    calib = require(demo / "S00_Calibration" / "Calib_qualisys.toml")
+    ref = read_trc(require(trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc"))
+    pose = [str(trial / "pose-associated" / f"cam0{i}_json") for i in range(1, 5)]
+    out = tmp_path / "balancing.trc"
+    # the trial's [triangulation] settings (Config.toml), spelled out although they are the defaults
+    rc = main(["triangulate", "--calib", str(calib), "--pose", *pose, "--skeleton", "body25b", "--out", str(out),
+               "--likelihood-threshold", "0.3", "--reproj-threshold", "15", "--min-cameras", "2",
+               "--interpolation", "cubic", "--interp-max-gap", "10", "--csv", str(tmp_path / "b.csv")])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert "triangulated 100 frames x 21 keypoints" in captured.out
+    got = read_trc(out)
+    assert got.names == ref.names == SKEL.trc_order
+    assert got.xyz.shape == ref.xyz.shape and got.rate_hz == ref.rate_hz == 60
+    np.testing.assert_array_equal(got.frame_numbers, ref.frame_numbers)
+    np.testing.assert_allclose(got.time_s, ref.time_s, rtol=1e-12)
+    err_mm = 1000 * np.linalg.norm(got.xyz - ref.xyz, axis=-1)
+    assert np.isfinite(err_mm).all()
+    median, p95 = np.median(err_mm), np.percentile(err_mm, 95)
+    print(f"Pose2Sim BalancingTrial: median {median:.2e} mm, p95 {p95:.2e} mm, max {err_mm.max():.2e} mm")
+    assert median <= 2.0 and p95 <= 10.0
+    assert err_mm.max() < 0.05  # in practice the same numbers (float32 rounding)
+    csv = read_keypoints_csv(tmp_path / "b.csv")  # the per-frame result before interpolation
+    assert 0.99 < csv.valid.mean() < 1.0
+
+
+# ------------------------------------------------------------------------------------------------
+# a synthetic session with known truth
+# ------------------------------------------------------------------------------------------------
+
+def _rig():
+    K = cameras.intrinsic_matrix(1200.0, 1200.0, 960.0, 540.0)
+    target = (0.0, 0.0, 1.0)
+    cams = [cameras.look_at_camera(pos, target, K, name=f"cam_{i + 1:02d}")
+            for i, pos in enumerate([(-2.0, -3.0, 1.4), (0.5, -3.5, 1.2), (2.5, -2.0, 1.6)])]
+    return cameras.stack_cameras(cams)
+
+
+def _truth():
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(SKEL.size, 3)) * [0.2, 0.15, 0.5] + [0, 0, 1.0]
+    t = np.arange(N_FRAMES)[:, None, None] / 30.0
+    return base[None] + np.concatenate([0.3 * np.sin(2 * t), 0.2 * t, 0.05 * np.cos(3 * t)], axis=-1)
+
+
+def _write_session(root: Path, rig, p_world):
+    uv, _ = cameras.project(rig, jnp.asarray(p_world, jnp.float32))
+    uv = np.asarray(uv, float)  # (T, K, V, 2)
+    folders = []
+    for v in range(rig.num_views):
+        folder = root / f"cam{v + 1:02d}_json"
+        folder.mkdir(parents=True)
+        for f in range(N_FRAMES):
+            kp = np.concatenate([uv[f, :, v], np.full((SKEL.size, 1), 0.9)], axis=-1)
+            (folder / f"cam{v + 1:02d}.{f:04d}.json").write_text(
+                json.dumps({"version": 1.3, "people": [{"person_id": [-1], "pose_keypoints_2d": kp.ravel().tolist()}]}))
+        folders.append(folder)
+    return folders
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    root = tmp_path_factory.mktemp("session")
+    rig = _rig()
+    p = _truth()
+    folders = _write_session(root / "pose", rig, p)
+    calib = write_calibration_toml(root / "calib.toml", rig)
+    return dict(root=root, rig=rig, p=p, folders=folders, calib=Path(calib))
+
+
+def _copy(session, tmp_path):
+    dst = tmp_path / "pose"
+    shutil.copytree(session["root"] / "pose", dst)
+    return [dst / f.name for f in session["folders"]]
+
+
+def _run(capsys, calib, folders, out, *extra):
+    rc = main(["triangulate", "--calib", str(calib), "--pose", *map(str, folders), "--out", str(out), *extra])
+    cap = capsys.readouterr()
+    assert "Traceback" not in cap.err
+    return rc, cap
+
+
+def test_synthetic_session_round_trip(session, tmp_path, capsys):
+    out = tmp_path / "s.trc"
+    rc, cap = _run(capsys, session["calib"], session["folders"], out, "--csv", str(tmp_path / "s.csv"))
+    assert rc == 0, cap.err
+    order = SKEL.indices(SKEL.trc_order)
+    trc, p_world, up = read_trc_world(out, up="y")
+    assert up == "y" and trc.names == SKEL.trc_order and trc.num_frames == N_FRAMES
+    assert np.abs(p_world - session["p"][:, order]).max() < 2e-4
+    tab = read_keypoints_csv(tmp_path / "s.csv")
+    assert tab.valid.all() and tab.names == SKEL.trc_order
+    assert np.abs(tab.p_world_m - session["p"][:, order]).max() < 2e-4  # CSV: world Z-up
+    assert np.nanmax(tab.reproj_px) < 0.05
+    rc, _ = _run(capsys, session["calib"], session["folders"], tmp_path / "z.trc", "--up", "z")
+    assert rc == 0
+    np.testing.assert_allclose(read_trc(tmp_path / "z.trc").xyz, p_world, atol=1e-9)
+
+
+def test_nan_keypoints_are_masked_not_fatal(session, tmp_path, capsys):
+    folders = _copy(session, tmp_path)
+    k = SKEL.index("RKnee")
+    for v in (0, 1):  # RKnee of frame 4 lost in two of three views (NaN in the JSON)
+        f = folders[v] / f"cam{v + 1:02d}.0004.json"
+        d = json.loads(f.read_text())
+        d["people"][0]["pose_keypoints_2d"][3 * k: 3 * k + 3] = [math.nan, math.nan, math.nan]
+        f.write_text(json.dumps(d))
+    out = tmp_path / "n.trc"
+    rc, cap = _run(capsys, session["calib"], folders, out, "--csv", str(tmp_path / "n.csv"))
+    assert rc == 0, cap.err
+    m = SKEL.trc_order.index("RKnee")
+    tab = read_keypoints_csv(tmp_path / "n.csv")
+    assert not tab.valid[4, m] and np.isnan(tab.p_world_m[4, m]).all() and tab.valid.sum() == tab.valid.size - 1
+    _, p_world, _ = read_trc_world(out, up="y")  # the TRC gets the cubic interpolation of the gap
+    assert np.abs(p_world[4, m] - session["p"][4, k]).max() < 2e-3
+
+
+def test_camera_with_fewer_frames_is_aligned_and_warned(session, tmp_path, capsys):
+    folders = _copy(session, tmp_path)
+    for f in (3, 4, 5, N_FRAMES - 1):
+        (folders[1] / f"cam02.{f:04d}.json").unlink()
+    out = tmp_path / "f.trc"
+    rc, cap = _run(capsys, session["calib"], folders, out, "--csv", str(tmp_path / "f.csv"))
+    assert rc == 0, cap.err
+    assert "warning" in cap.err and "cam02_json" in cap.err and "3-5, 11" in cap.err
+    tab = read_keypoints_csv(tmp_path / "f.csv")
+    assert tab.valid.all() and len(tab.frame_numbers) == N_FRAMES  # nothing lost: 2 views remain
+    assert np.abs(tab.p_world_m - session["p"][:, SKEL.indices(SKEL.trc_order)]).max() < 2e-4
+
+
+@pytest.mark.parametrize("case", ["missing_camera", "missing_folder", "malformed_json", "empty_json",
+                                  "not_openpose", "mm_calibration", "missing_calibration", "wrong_skeleton",
+                                  "absent_person", "unwritable_output"])
+def test_bad_input_exit_2_with_clear_message(session, tmp_path, capsys, case):
+    folders = _copy(session, tmp_path)
+    calib = session["calib"]
+    extra = []
+    if case == "missing_camera":
+        folders, expect = folders[:2], "holds 3 cameras"
+    elif case == "missing_folder":
+        folders[2], expect = tmp_path / "nope_json", "pose folder not found"
+    elif case == "malformed_json":
+        (folders[0] / "cam01.0007.json").write_text('{"people": [{"pose_keypoints_2d": [1, 2,')
+        expect = "cam01.0007.json is not valid JSON"
+    elif case == "empty_json":
+        (folders[2] / "cam03.0002.json").write_text("")
+        expect = "cam03.0002.json is empty"
+    elif case == "not_openpose":
+        (folders[2] / "cam03.0002.json").write_text('{"bodies": []}')
+        expect = "cam03.0002.json has no 'people' list"
+    elif case == "mm_calibration":
+        calib = tmp_path / "mm.toml"
+        write_calibration_toml(calib, _scaled(session["rig"], 1000.0))  # translations in mm
+        expect = "--units mm"
+    elif case == "missing_calibration":
+        calib, expect = tmp_path / "none.toml", "calibration file not found"
+    elif case == "absent_person":
+        extra, expect = ["--person", "3"], "holds a detected keypoint of person 3"
+    elif case == "unwritable_output":
+        (tmp_path / "x.trc").mkdir()
+        expect = "cannot write"
+    else:
+        extra, expect = ["--skeleton", "coco17"], "has 25 keypoints, expected 17"
+    rc, cap = _run(capsys, calib, folders, tmp_path / "x.trc", *extra)
+    assert rc == 2
+    assert cap.err.startswith("error: ") and expect in cap.err, cap.err
+    assert case == "unwritable_output" or not (tmp_path / "x.trc").exists()
+
+
+def _scaled(rig, factor):
+    import dataclasses
+
+    return dataclasses.replace(rig, t_cam_world_m=rig.t_cam_world_m * factor)
+
+
+def test_mm_calibration_converts_with_units_mm(session, tmp_path, capsys):
+    calib = write_calibration_toml(tmp_path / "mm.toml", _scaled(session["rig"], 1000.0))
+    rc, cap = _run(capsys, calib, session["folders"], tmp_path / "mm.trc", "--units", "mm")
+    assert rc == 0, cap.err
+    _, p_world, _ = read_trc_world(tmp_path / "mm.trc", up="y")
+    assert np.abs(p_world - session["p"][:, SKEL.indices(SKEL.trc_order)]).max() < 2e-4
+
+
+# ------------------------------------------------------------------------------------------------
+# readers
+# ------------------------------------------------------------------------------------------------
+
+def test_openpose_reader_order_people_and_missing(tmp_path):
+    folder = tmp_path / "cam"
+    folder.mkdir()
+    kp = lambda x: [x, x + 1, 0.8, 0, 0, 0]  # noqa: E731  second keypoint undetected (0, 0, 0)
+    (folder / "f10.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": kp(10)}, {"pose_keypoints_2d": kp(99)}]}))
+    (folder / "f9.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": kp(9)}]}))
+    (folder / "f11.json").write_text(json.dumps({"people": []}))
+    (folder / "f12.json").write_text(json.dumps({"people": [{}]}))  # Pose2Sim's lost person
+    (folder / "notes.txt").write_text("ignored")
+    seq = openpose_json.read_folder(folder)
+    assert seq.frame_numbers.tolist() == [9, 10, 11, 12] and seq.keypoints.shape == (4, 2, 3)
+    assert seq.keypoints[0, 0].tolist() == [9, 10, 0.8] and seq.keypoints[1, 0].tolist() == [10, 11, 0.8]
+    assert np.isnan(seq.keypoints[:, 1, :2]).all() and (seq.keypoints[:, 1, 2] == 0).all()
+    assert np.isnan(seq.keypoints[2:, :, :2]).all() and (seq.keypoints[2:, :, 2] == 0).all()
+    second = openpose_json.read_folder(folder, person=1)
+    assert second.keypoints[1, 0].tolist() == [99, 100, 0.8] and np.isnan(second.keypoints[0, 0, 0])
+    with pytest.raises(InputFileError, match="no file .* contains person 5"):
+        openpose_json.read_folder(folder, person=5)
+    other = tmp_path / "cam2"
+    other.mkdir()
+    (other / "a_3.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": kp(1) + [1, 1]}]}))
+    with pytest.raises(InputFileError, match="triplets"):
+        openpose_json.read_folder(other)
+
+
+def test_csv_round_trip(tmp_path):
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=(5, 3, 3))
+    valid = rng.uniform(size=(5, 3)) > 0.3
+    p[~valid] = np.nan
+    reproj = np.where(valid, rng.uniform(0, 9, size=(5, 3)), np.nan)
+    table = KeypointTable(("Nose", "LHip", "RHip"), np.arange(5) + 1, (np.arange(5) + 1) / 30.0, p, valid, reproj)
+    back = read_keypoints_csv(write_keypoints_csv(tmp_path / "k.csv", table))
+    assert back.names == table.names and back.valid.tolist() == valid.tolist()
+    np.testing.assert_array_equal(back.p_world_m, p)
+    np.testing.assert_array_equal(back.reproj_px, reproj)
+    np.testing.assert_array_equal(back.time_s, table.time_s)
+    (tmp_path / "bad.csv").write_text("frame,time_s,Nose_x_m\n1,0.1,3\n")
+    with pytest.raises(InputFileError, match="not a humar keypoint CSV"):
+        read_keypoints_csv(tmp_path / "bad.csv")
