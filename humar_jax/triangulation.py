@@ -59,6 +59,11 @@ class TriangulationConfig:
         min_views: fewest views a point may be triangulated from (>= 2); fewer -> NaN, ``valid=False``.
         refine_steps: Gauss-Newton steps on the reprojection error after the DLT (0 = none).
         undistort: undistort the input pixels (:func:`humar_jax.cameras.undistort_points`) first.
+        max_spread_m: a point farther than this from the median of the frame's valid points is
+            invalidated (``inf``: off). Two close cameras cannot catch an epipolar-consistent error
+            by reprojection (a left/right swap in one view of a horizontal stereo pair moves the
+            point in depth, by metres, at sub-pixel reprojection error); a person fits in a
+            1.5 m ball around their median keypoint, so 1.5 is a safe gate for one person.
     """
 
     min_confidence: float = 0.3
@@ -66,6 +71,7 @@ class TriangulationConfig:
     min_views: int = 2
     refine_steps: int = 0
     undistort: bool = False
+    max_spread_m: float = math.inf
 
 
 def default_config() -> TriangulationConfig:
@@ -329,10 +335,29 @@ def triangulate(rig: cameras.CameraRig, uv_px, conf, config: TriangulationConfig
                 f"view exclusion over {V} cameras down to {config.min_views} would triangulate {n_subsets} "
                 f"subsets per point (more than {MAX_SUBSETS}); raise min_views (--min-cameras), use fewer "
                 "cameras, or disable exclusion (max_reproj_px=inf)")
-    return _triangulate_kernel(
+    result = _triangulate_kernel(
         rig, uv_px, conf, config.min_confidence, config.max_reproj_px,
         min_views=int(config.min_views), refine_steps=int(config.refine_steps),
         undistort=bool(config.undistort), exclude=exclude)
+    if not math.isinf(config.max_spread_m):
+        result = _spread_gate(result, config.max_spread_m)
+    return result
+
+
+@jax.jit
+def _spread_gate(result: TriangulationResult, max_spread_m) -> TriangulationResult:
+    """Invalidate points farther than ``max_spread_m`` from their frame's median valid point."""
+    p = result.p_world_m  # (..., K, 3), NaN where invalid
+    centre = jnp.nanmedian(p, axis=-2, keepdims=True)  # (..., 1, 3)
+    d = jnp.linalg.norm(jnp.where(result.valid[..., None], p - centre, 0.0), axis=-1)
+    ok = result.valid & (d <= max_spread_m)
+    nan = jnp.asarray(jnp.nan, p.dtype)
+    return TriangulationResult(
+        p_world_m=jnp.where(ok[..., None], p, nan),
+        valid=ok,
+        reproj_px=jnp.where(ok, result.reproj_px, nan),
+        views_used=result.views_used & ok[..., None],
+    )
 
 
 INTERPOLATION_KINDS = ("linear", "slinear", "quadratic", "cubic", "none")

@@ -403,3 +403,30 @@ def test_panoptic_hd_cameras_2px_noise(shared_data):
     # the lens distortion (k1 ~ -0.2) matters: a pinhole DLT of the raw pixels is far off
     raw = triangulate(rig, uv.astype(np.float32), conf, TriangulationConfig())
     assert np.nanmedian(1000 * np.linalg.norm(np.asarray(raw.p_world_m) - p_gt, axis=-1)) > 4 * median
+
+
+def test_spread_gate_removes_a_stereo_left_right_swap():
+    """A left/right swap in one view of the default 30 cm rig is epipolar-consistent: the
+    reprojection error stays tiny while the point moves by metres; the spread gate catches it."""
+    rig = cameras.default_stereo_rig()
+    rng = np.random.default_rng(3)
+    # a 1.7 m tall "person" around (0, 0, 1): N_POINTS points, two of them a symmetric L/R pair
+    p = np.c_[rng.uniform(-0.25, 0.25, N_POINTS), rng.uniform(-0.1, 0.1, N_POINTS), rng.uniform(0.1, 1.7, N_POINTS)]
+    p[1] = [-0.2, 0.0, 1.0]
+    p[2] = [0.2, 0.0, 1.0]
+    uv, _ = cameras.project(rig, jnp.asarray(p, jnp.float32))  # (K, V, 2)
+    uv = np.swapaxes(np.asarray(uv), 0, 1).copy()  # (V, K, 2)
+    uv[0, [1, 2]] = uv[0, [2, 1]]  # swap the pair in camera 0 only
+    conf = np.ones(uv.shape[:2], np.float32)
+    plain = triangulate(rig, uv, conf, TriangulationConfig())
+    gated = triangulate(rig, uv, conf, TriangulationConfig(max_spread_m=1.5))
+    err = np.linalg.norm(np.asarray(plain.p_world_m) - p, axis=-1)
+    # one swapped point lands behind a camera (already invalid); the other is valid, metres off,
+    # at sub-pixel reprojection error
+    bad = np.asarray(plain.valid) & (err > 1.0)
+    assert bad.sum() == 1 and bad[[1, 2]].any()
+    assert np.asarray(plain.reproj_px)[bad][0] < 1.0
+    valid = np.asarray(gated.valid)
+    np.testing.assert_array_equal(valid, np.asarray(plain.valid) & ~bad)
+    assert valid[[0, *range(3, N_POINTS)]].all()
+    np.testing.assert_array_equal(np.asarray(gated.p_world_m)[valid], np.asarray(plain.p_world_m)[valid])
