@@ -1,0 +1,351 @@
+"""Benchmark: humar-jax IK vs OpenSim 4.6 InverseKinematics on the same marker file, in one run.
+
+    python experiments/bench_ik.py [--trc ../shared/data/opencap_walk/walk.trc]
+        [--osim ../shared/data/opencap_walk/LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim]
+        [--height 1.86 --mass 83] [--repeats 5] [--out results/bench_ik.json]
+
+OpenSim side: the scaled LaiArnold model OpenCap fitted, OpenCap's marker weights
+(:data:`humar_jax.ik.OPENCAP_MARKER_WEIGHTS`), accuracy 1e-5, constraints enforced (OpenCap's
+``Setup_IK.xml``), timed two ways: (a) ``InverseKinematicsTool.run()`` on a setup XML written
+into a temp dir (whole tool: file I/O included), (b) the bare ``InverseKinematicsSolver.track``
+loop (per-frame solve only, the fair per-frame number). Marker RMS per frame from the solver.
+
+Ours: the same TRC, a model from height and mass (or ``--static A:B``), the same weights, the
+jitted ``solve_sequence`` (compile excluded, ``block_until_ready``), one stream; then
+``solve_streams`` batched over S streams for throughput.
+
+The CPU is shared with teammates while this runs: every timing is repeated and the median is
+reported, with the minimum alongside.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data" / "opencap_walk"
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict:
+    import jax
+
+    return {
+        "cpu": _cpu_name(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "jax_backend": jax.default_backend(),
+        "note": "CPU shared with up to 7 teammates during the run; medians of repeats",
+    }
+
+
+def _setup_xml(model_path: Path, trc_path: Path, out_mot: Path, weights: dict[str, float],
+               t0: float, t1: float) -> str:
+    tasks = "\n".join(
+        f'<IKMarkerTask name="{n}"><apply>true</apply><weight>{w:g}</weight></IKMarkerTask>'
+        for n, w in weights.items()
+    )
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40000">
+<InverseKinematicsTool name="bench">
+<results_directory>{out_mot.parent}</results_directory>
+<model_file>{model_path}</model_file>
+<constraint_weight>Inf</constraint_weight>
+<accuracy>1e-05</accuracy>
+<IKTaskSet><objects>
+{tasks}
+</objects><groups /></IKTaskSet>
+<marker_file>{trc_path}</marker_file>
+<coordinate_file>Unassigned</coordinate_file>
+<time_range>{t0:.6f} {t1:.6f}</time_range>
+<report_errors>true</report_errors>
+<output_motion_file>{out_mot}</output_motion_file>
+<report_marker_locations>false</report_marker_locations>
+</InverseKinematicsTool>
+</OpenSimDocument>
+"""
+
+
+def opensim_tool(model_path: Path, trc_path: Path, weights: dict[str, float], t0: float,
+                 t1: float, workdir: Path) -> tuple[float, Path]:
+    """Run the InverseKinematicsTool from a setup XML in ``workdir``; returns (seconds, .mot)."""
+    import opensim as osim
+
+    out_mot = workdir / "opensim_ik.mot"
+    setup = workdir / "setup_ik.xml"
+    setup.write_text(_setup_xml(model_path, trc_path, out_mot, weights, t0, t1))
+    tool = osim.InverseKinematicsTool(str(setup))
+    start = time.perf_counter()
+    tool.run()
+    return time.perf_counter() - start, out_mot
+
+
+def opensim_solver(model_path: Path, trc_path: Path, weights: dict[str, float]) -> dict:
+    """Bare ``InverseKinematicsSolver``: per-frame ``track`` seconds and marker RMS (m)."""
+    import opensim as osim
+
+    model = osim.Model(str(model_path))
+    state = model.initSystem()
+    mws = osim.SetMarkerWeights()
+    for n, w in weights.items():
+        mws.cloneAndAppend(osim.MarkerWeight(n, float(w)))
+    mref = osim.MarkersReference(str(trc_path), mws)
+    coords = osim.SimTKArrayCoordinateReference()
+    solver = osim.InverseKinematicsSolver(model, mref, coords, float("inf"))
+    solver.setAccuracy(1e-5)
+    table = osim.TimeSeriesTableVec3(str(trc_path))
+    times = [float(t) for t in table.getIndependentColumn()]
+    state.setTime(times[0])
+    solver.assemble(state)
+    per_frame_s, rms_m = [], []
+    for t in times:
+        state.setTime(t)
+        start = time.perf_counter()
+        solver.track(state)
+        per_frame_s.append(time.perf_counter() - start)
+        n = solver.getNumMarkersInUse()
+        sq = osim.SimTKArrayDouble()
+        solver.computeCurrentSquaredMarkerErrors(sq)
+        rms_m.append(float(np.sqrt(np.mean([sq.getElt(i) for i in range(n)]))))
+    return {"per_frame_s": per_frame_s, "rms_m": rms_m, "n_markers": int(solver.getNumMarkersInUse())}
+
+
+# ----------------------------------------------------------------------------- ours
+
+
+def _median_time(fn, repeats: int) -> tuple[float, float]:
+    ts = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - start)
+    return statistics.median(ts), min(ts)
+
+
+def ours_on_trc(trc_path: Path, height_m: float, mass_kg: float, static, repeats: int) -> dict:
+    """Our IK on the whole TRC: one jitted scan over all frames (compile excluded)."""
+    import jax
+    import jax.numpy as jnp
+
+    from humar_jax import ik
+    from humar_jax.data.trc import read_trc_world
+    from humar_jax.ik_run import build_model, map_markers
+
+    trc, p, _ = read_trc_world(trc_path)
+    label = None
+    if static == "auto":
+        from humar_jax.ik_run import auto_calibrate
+
+        start = time.perf_counter()
+        model, label = auto_calibrate(p, trc.names, trc.time_s, height_m, mass_kg)
+        auto_s = time.perf_counter() - start
+        static = None
+    else:
+        model = build_model(p, trc.names, height_m, mass_kg, static)
+    targets, _ = map_markers(p, trc.names)
+    tgt = jnp.asarray(targets, jnp.float32)
+    w = jnp.asarray(ik.opencap_marker_weights())
+    cfg = ik.default_config()
+    x0 = ik.initial_pose_jit(model, tgt[0], w, cfg).x
+    res = ik.solve_sequence_jit(model, tgt, w, x0, cfg)  # compile
+    jax.block_until_ready(res)
+    med, best = _median_time(lambda: jax.block_until_ready(ik.solve_sequence_jit(model, tgt, w, x0, cfg)), repeats)
+    n = tgt.shape[0]
+
+    # the live-loop pattern: one jitted call per frame from Python (dispatch overhead included)
+    x = x0
+    jax.block_until_ready(ik.solve_frame_jit(model, tgt[0], w, x, cfg))
+    per_call = []
+    frames = [tgt[i] for i in range(n)]
+    for _ in range(max(1, repeats // 2)):
+        x = x0
+        start = time.perf_counter()
+        for f in frames:
+            x = ik.solve_frame_jit(model, f, w, x, cfg).x
+        jax.block_until_ready(x)
+        per_call.append((time.perf_counter() - start) / n)
+    rms = np.asarray(res.residual_rms_m)
+    return {
+        "frames": int(n),
+        "calibration": (f"--static auto ({label})" if label else
+                        f"static frames {static[0]}:{static[1]}" if static else f"height {height_m} m, mass {mass_kg} kg"),
+        "auto_calibration_s": auto_s if label else None,
+        "ms_per_frame_scan": 1e3 * med / n,
+        "ms_per_frame_scan_min": 1e3 * best / n,
+        "ms_per_frame_python_loop": 1e3 * statistics.median(per_call),
+        "marker_rms_mm_median": float(np.nanmedian(rms) * 1e3),
+        "marker_rms_mm_mean": float(np.nanmean(rms) * 1e3),
+        "converged_fraction": float(np.mean(np.asarray(res.converged))),
+        "iterations_per_frame": cfg.iterations,
+    }
+
+
+def batched_throughput(streams_list, n_frames: int, repeats: int) -> list[dict]:
+    """``solve_streams`` over S independent streams (the walk's first frames, replicated)."""
+    import jax
+    import jax.numpy as jnp
+
+    from humar_jax import ik
+    from humar_jax.data.trc import read_trc_world
+    from humar_jax.ik_run import map_markers
+    from humar_jax.body.model import default_model
+
+    trc, p, _ = read_trc_world(DATA / "walk.trc")
+    targets, _ = map_markers(p, trc.names)
+    model = default_model(1.86, 83.0)
+    w = jnp.asarray(ik.opencap_marker_weights())
+    cfg = ik.default_config()
+    x0 = ik.initial_pose_jit(model, jnp.asarray(targets[0], jnp.float32), w, cfg).x
+    out = []
+    for s in streams_list:
+        rng = np.random.default_rng(s)
+        tgt = np.stack([targets[:n_frames] + rng.normal(0, 0.002, (n_frames,) + targets.shape[1:]) for _ in range(s)])
+        tgt = jnp.asarray(tgt, jnp.float32)
+        xs = jnp.broadcast_to(x0, (s, x0.shape[0]))
+        jax.block_until_ready(ik.solve_streams_jit(model, tgt, w, xs, cfg))
+        med, best = _median_time(lambda: jax.block_until_ready(ik.solve_streams_jit(model, tgt, w, xs, cfg)), repeats)
+        out.append({"streams": s, "frames_per_stream": n_frames,
+                    "frames_per_s": s * n_frames / med,
+                    "ms_per_frame_per_stream": 1e3 * med / (s * n_frames),
+                    "ms_per_step_all_streams": 1e3 * med / n_frames})
+    return out
+
+
+def round_trip(noise_mm_list, seeds, n_frames: int) -> list[dict]:
+    """Random smooth motions within the limits -> FK markers (+ isotropic noise, given as 3D RMS)
+    -> IK (initial_pose on frame 0, then warm-started): joint-angle RMSE vs the truth."""
+    import jax
+    import jax.numpy as jnp
+
+    sys.path.insert(0, str(REPO / "tests"))
+    from test_ik import angle_rmse_deg, fk_markers, smooth_motion  # the test suite's generator
+
+    from humar_jax import ik
+    from humar_jax.body.model import default_model
+
+    model = default_model(1.72, 70.0)
+    w = jnp.asarray(ik.opencap_marker_weights())
+    cfg = ik.default_config()
+    out = []
+    for gimbal in (False, True):
+        for noise in noise_mm_list:
+            rmses, lower, upper, rms = [], [], [], []
+            for seed in seeds:
+                x = smooth_motion(model, n_frames, seed, avoid_gimbal=not gimbal)
+                m = np.asarray(fk_markers(model, jnp.asarray(x, jnp.float32)))
+                m = m + np.random.default_rng(100 + seed).normal(0, noise * 1e-3 / np.sqrt(3), m.shape)
+                tgt = jnp.asarray(m, jnp.float32)
+                x0 = ik.initial_pose_jit(model, tgt[0], w, cfg).x
+                res = ik.solve_sequence_jit(model, tgt, w, x0, cfg)
+                est = np.asarray(res.x)
+                rmses.append(angle_rmse_deg(est, x))
+                d = np.degrees(est[:, 6:] - x[:, 6:])
+                lower.append(float(np.sqrt(np.mean(d[:, [0, 1] + list(range(7, 12)) + list(range(17, 22))] ** 2))))
+                upper.append(float(np.sqrt(np.mean(d[:, list(range(2, 7)) + list(range(12, 17))] ** 2))))
+                rms.append(float(np.nanmedian(np.asarray(res.residual_rms_m)) * 1e3))
+            out.append({"noise_mm_3d_rms": noise, "shoulder_gimbal_lock_included": gimbal,
+                        "joint_rmse_deg_median": statistics.median(rmses),
+                        "joint_rmse_deg_max": max(rmses),
+                        "trunk_legs_rmse_deg_median": statistics.median(lower),
+                        "arms_rmse_deg_median": statistics.median(upper),
+                        "marker_rms_mm_median": statistics.median(rms),
+                        "sequences": len(seeds), "frames_each": n_frames})
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trc", default=str(DATA / "walk.trc"))
+    ap.add_argument("--osim", default=str(DATA / "LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim"))
+    ap.add_argument("--height", type=float, default=1.86)
+    ap.add_argument("--mass", type=float, default=83.0)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--windows", default="0:10,50:60,100:110,150:160,200:210",
+                    help="walking-trial windows to calibrate on in addition to height/mass scaling")
+    ap.add_argument("--skip-opensim", action="store_true")
+    ap.add_argument("--out", default=str(REPO / "results" / "bench_ik.json"))
+    args = ap.parse_args(argv)
+
+    from humar_jax import ik
+
+    trc = Path(args.trc)
+    result = {"machine": machine(), "trc": str(trc), "opensim_model": args.osim,
+              "marker_weights": "OpenCap Setup_IK.xml (humar_jax.ik.OPENCAP_MARKER_WEIGHTS)"}
+    if not args.skip_opensim:
+        import opensim as osim
+
+        osim.Logger.setLevelString("warn")
+        runs = [opensim_solver(Path(args.osim), trc, ik.OPENCAP_MARKER_WEIGHTS) for _ in range(max(1, args.repeats // 2))]
+        per_frame = [statistics.median(r["per_frame_s"]) for r in runs]
+        tool_s = []
+        with tempfile.TemporaryDirectory() as tmp:
+            n_frames = len(runs[0]["rms_m"])
+            for _ in range(max(1, args.repeats // 2)):
+                s, _ = opensim_tool(Path(args.osim), trc, ik.OPENCAP_MARKER_WEIGHTS, 0.0, 1e6, Path(tmp))
+                tool_s.append(s)
+        rms = np.asarray(runs[0]["rms_m"])
+        result["opensim"] = {
+            "version": osim.__version__, "accuracy": 1e-5, "constraint_weight": "Inf",
+            "frames": n_frames,
+            "ms_per_frame_solver_track": 1e3 * statistics.median(per_frame),
+            "ms_per_frame_tool_run": 1e3 * statistics.median(tool_s) / n_frames,
+            "marker_rms_mm_median": float(np.median(rms) * 1e3),
+            "marker_rms_mm_mean": float(np.mean(rms) * 1e3),
+        }
+    ours = [ours_on_trc(trc, args.height, args.mass, None, args.repeats),
+            ours_on_trc(trc, args.height, args.mass, "auto", args.repeats)]
+    for wdw in filter(None, args.windows.split(",")):
+        a, b = (int(v) for v in wdw.split(":"))
+        ours.append(ours_on_trc(trc, args.height, args.mass, (a, b), args.repeats))
+    result["ours"] = ours
+    result["batched"] = batched_throughput([1, 8, 32, 128], 64, args.repeats)
+    result["round_trip"] = round_trip([0, 5, 10, 20], seeds=list(range(8)), n_frames=64)
+
+    print(f"\nmachine: {result['machine']['cpu']}, {result['machine']['cores']} cores (shared); medians of {args.repeats}")
+    if "opensim" in result:
+        o = result["opensim"]
+        print(f"OpenSim {o['version']} IK: {o['ms_per_frame_solver_track']:.2f} ms/frame (solver.track), "
+              f"{o['ms_per_frame_tool_run']:.2f} ms/frame (tool.run incl. I/O); marker RMS median {o['marker_rms_mm_median']:.1f} mm")
+    print(f"{'ours':40s} {'ms/frame scan':>14s} {'py loop':>8s} {'RMS med':>8s} {'speed-up':>9s}")
+    for r in ours:
+        sp = result["opensim"]["ms_per_frame_solver_track"] / r["ms_per_frame_scan"] if "opensim" in result else float("nan")
+        print(f"{r['calibration']:40s} {r['ms_per_frame_scan']:14.3f} {r['ms_per_frame_python_loop']:8.3f} "
+              f"{r['marker_rms_mm_median']:8.1f} {sp:8.1f}x")
+        r["speedup_vs_opensim_track"] = sp
+    print("batched (vmap over streams):")
+    for b in result["batched"]:
+        print(f"  S={b['streams']:4d}: {b['frames_per_s']:9.0f} frames/s, {b['ms_per_frame_per_stream']:.4f} ms/frame/stream")
+    print("round trip (joint RMSE deg, median over sequences):")
+    for r in result["round_trip"]:
+        print(f"  noise {r['noise_mm_3d_rms']:4.0f} mm, gimbal {'in ' if r['shoulder_gimbal_lock_included'] else 'out'}: "
+              f"all {r['joint_rmse_deg_median']:.3f} (max {r['joint_rmse_deg_max']:.3f}), trunk+legs "
+              f"{r['trunk_legs_rmse_deg_median']:.3f}, arms {r['arms_rmse_deg_median']:.3f}; marker RMS {r['marker_rms_mm_median']:.1f} mm")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,340 @@
+"""Real-time inverse kinematics: markers (and optionally keypoints) -> root pose + 22 joint angles.
+
+Per frame, the unknowns are ``x = (root (6,), q_rad (22,))`` (28 numbers; ``root`` is OpenSim's
+pelvis coordinates, see ``docs/conventions.md``) and the cost is
+
+    sum_m w_m |fk_m(x) - target_m|^2 / sum_m w_m           (mean squared marker error, m^2)
+  + keypoint_weight * sum_k |fk_k(x) - kp_k|^2 / K_valid     (optional Halpe26 keypoints)
+  + prior_weight * |x - x_prev|^2                            (small pull towards the last frame)
+
+minimised on the joint-limit box ``model.q_limits_rad`` (the root is free) by the projected
+Levenberg-Marquardt of :mod:`humar_jax.lm` with a fixed iteration budget. The Jacobian is the
+closed-form geometric one of :mod:`humar_jax.ik_jacobian` (tested equal to ``jax.jacfwd`` of the
+FK, and ~10x cheaper on CPU). A marker that is NaN (missing) gets weight 0 and is
+replaced by 0 before it enters any arithmetic, so it never poisons the state; a frame whose
+solution is not finite keeps the previous state and reports ``converged = False``.
+
+``solve_sequence`` scans frames with ``lax.scan`` (warm start from the previous solution); vmap it
+over streams (``solve_streams``). ``initial_pose`` finds the first frame from scratch (rigid fit of
+the pelvis markers, then a longer LM run). The NumPy-facing driver is :mod:`humar_jax.ik_run`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from humar_jax.body.dofs import NUM_DOFS
+from humar_jax.body.fk import forward_kinematics
+from humar_jax.body.model import MARKER_NAMES
+from humar_jax.ik_jacobian import fk_with_jacobians
+from humar_jax.lm import LMConfig, solve_box_lm
+
+NUM_UNKNOWNS = 6 + NUM_DOFS  # 28
+
+#: OpenCap's marker weights (stanfordnmbl/opencap-core, ``opensimPipeline/IK/Setup_IK.xml``):
+#: pelvis and hip centres 25, knees/ankles/feet 30, heels 60, clusters 4, trunk and arms 5.
+OPENCAP_MARKER_WEIGHTS: dict[str, float] = {
+    "C7_study": 5, "r_shoulder_study": 5, "L_shoulder_study": 5,
+    "r.ASIS_study": 25, "L.ASIS_study": 25, "r.PSIS_study": 25, "L.PSIS_study": 25,
+    "r_knee_study": 30, "r_mknee_study": 30, "r_ankle_study": 30, "r_mankle_study": 30,
+    "r_toe_study": 30, "r_5meta_study": 30, "r_calc_study": 60,
+    "L_knee_study": 30, "L_mknee_study": 30, "L_ankle_study": 30, "L_mankle_study": 30,
+    "L_toe_study": 30, "L_calc_study": 60, "L_5meta_study": 30,
+    "r_lelbow_study": 5, "L_lelbow_study": 5, "r_melbow_study": 5, "L_melbow_study": 5,
+    "r_lwrist_study": 5, "L_lwrist_study": 5, "r_mwrist_study": 5, "L_mwrist_study": 5,
+    "r_thigh1_study": 4, "r_thigh2_study": 4, "r_thigh3_study": 4,
+    "L_thigh1_study": 4, "L_thigh2_study": 4, "L_thigh3_study": 4,
+    "r_sh1_study": 4, "r_sh2_study": 4, "r_sh3_study": 4,
+    "L_sh1_study": 4, "L_sh2_study": 4, "L_sh3_study": 4,
+    "RHJC_study": 25, "LHJC_study": 25,
+}
+
+
+def opencap_marker_weights(names=MARKER_NAMES) -> np.ndarray:
+    """``(M,)`` OpenCap IK weights for ``names`` (1.0 for a marker OpenCap does not weight)."""
+    return np.array([float(OPENCAP_MARKER_WEIGHTS.get(n, 1.0)) for n in names], dtype=np.float32)
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class IKConfig:
+    """IK settings. ``iterations`` / ``init_iterations`` are static; everything else is traced.
+
+    Attributes:
+        iterations: LM iterations per frame when warm-started from the previous frame.
+        init_iterations: LM iterations of :func:`initial_pose` (first frame, from scratch).
+        init_starts: multi-start runs of :func:`initial_pose` (0: a single run from the neutral pose).
+        damping: initial LM lambda (relative to ``diag(J^T J)``).
+        prior_weight: weight of ``|x - x_prev|^2`` (per m^2 / rad^2) against the mean squared
+            marker error (m^2): 1e-4 means a 1 rad jump costs as much as a 1 cm marker RMS.
+        keypoint_weight: weight of the mean squared keypoint error relative to the markers' (0: off).
+        ftol, gtol: convergence tests of :class:`humar_jax.lm.LMConfig`.
+    """
+
+    iterations: int = field(default=8, metadata=dict(static=True))
+    init_iterations: int = field(default=60, metadata=dict(static=True))
+    init_starts: int = field(default=32, metadata=dict(static=True))
+    damping: float = 1e-3
+    prior_weight: float = 1e-6
+    keypoint_weight: float = 0.0
+    ftol: float = 1e-5
+    gtol: float = 1e-7
+
+
+def default_config() -> IKConfig:
+    return IKConfig()
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class IKResult:
+    """One frame (or, from :func:`solve_sequence`, a leading ``T`` axis on every field).
+
+    Attributes:
+        x: ``(28,)`` root 6 + q 22.
+        root: ``(6,)`` pelvis tx, ty, tz [m, OpenSim Y-up ground], tilt, list, rotation [rad].
+        q_rad: ``(22,)`` in ``DOF_NAMES`` order.
+        residual_rms_m: RMS distance of the valid, weighted markers (unweighted mean, as OpenSim's).
+        marker_error_m: ``(M,)`` per-marker distance (NaN where the target is missing).
+        converged: LM convergence test passed and the solution is finite.
+    """
+
+    x: jax.Array
+    root: jax.Array
+    q_rad: jax.Array
+    residual_rms_m: jax.Array
+    marker_error_m: jax.Array
+    converged: jax.Array
+
+
+def _valid_targets(targets, weights):
+    valid = jnp.all(jnp.isfinite(targets), axis=-1) & jnp.isfinite(weights) & (weights > 0)
+    t = jnp.where(valid[:, None], targets, 0.0)
+    w = jnp.where(valid, weights, 0.0)
+    return t, w, valid
+
+
+def _bounds(model, dtype):
+    lim = jnp.asarray(model.q_limits_rad, dtype)
+    inf = jnp.full((6,), jnp.inf, dtype)
+    return jnp.concatenate([-inf, lim[:, 0]]), jnp.concatenate([inf, lim[:, 1]])
+
+
+def _lm_config(config: IKConfig, iterations: int) -> LMConfig:
+    return LMConfig(iterations=iterations, damping=config.damping, ftol=config.ftol, gtol=config.gtol)
+
+
+def _marker_stats(model, x, t, w, valid):
+    fk = forward_kinematics(model, x[:6], x[6:])
+    err = jnp.linalg.norm(fk.markers_world_m - t, axis=-1)
+    used = valid & (w > 0)
+    n = jnp.maximum(jnp.sum(used), 1)
+    rms = jnp.sqrt(jnp.sum(jnp.where(used, err**2, 0.0)) / n)
+    rms = jnp.where(jnp.any(used), rms, jnp.nan)
+    return rms, jnp.where(valid, err, jnp.nan)
+
+
+def _solve(model, targets, weights, x_start, x_prior, config, iterations, kp_targets, kp_weights):
+    dtype = x_start.dtype
+    t, w, valid = _valid_targets(targets, weights)
+    sqrt_w = jnp.sqrt(w / jnp.maximum(jnp.sum(w), 1e-12))[:, None]
+    use_kp = kp_targets is not None
+    if use_kp:
+        kt, kw, _ = _valid_targets(kp_targets, kp_weights)
+        kw = kw * config.keypoint_weight
+        sqrt_kw = jnp.sqrt(kw / jnp.maximum(jnp.sum(kw > 0), 1))[:, None]
+    sqrt_prior = jnp.sqrt(jnp.asarray(config.prior_weight, dtype))
+
+    eye = jnp.eye(NUM_UNKNOWNS, dtype=dtype)
+
+    def residual_and_jacobian(x):
+        fk, J_m, J_k = fk_with_jacobians(model, x, keypoints=use_kp)
+        r = [((fk.markers_world_m - t) * sqrt_w).ravel()]
+        J = [(J_m * sqrt_w[:, :, None]).reshape(-1, NUM_UNKNOWNS)]
+        if use_kp:
+            r.append(((fk.keypoints_world_m - kt) * sqrt_kw).ravel())
+            J.append((J_k * sqrt_kw[:, :, None]).reshape(-1, NUM_UNKNOWNS))
+        r.append(sqrt_prior * (x - x_prior))
+        J.append(sqrt_prior * eye)
+        return jnp.concatenate(r), jnp.concatenate(J)
+
+    lower, upper = _bounds(model, dtype)
+    res = solve_box_lm(None, x_start, lower, upper, _lm_config(config, iterations),
+                       residual_and_jacobian=residual_and_jacobian)
+    finite = jnp.all(jnp.isfinite(res.x))
+    x = jnp.where(finite, res.x, jnp.clip(x_start, lower, upper))
+    rms, err = _marker_stats(model, x, t, w, valid)
+    return IKResult(
+        x=x, root=x[:6], q_rad=x[6:], residual_rms_m=rms, marker_error_m=err,
+        converged=res.converged & finite & jnp.any(valid),
+    )
+
+
+def solve_frame(
+    model, targets_world_m, weights, x_prev, config: IKConfig = IKConfig(),
+    keypoints_world_m=None, keypoint_weights=None,
+) -> IKResult:
+    """Solve one frame warm-started at (and gently pulled towards) ``x_prev``.
+
+    Args:
+        model: :class:`humar_jax.body.model.BodyModel`.
+        targets_world_m: ``(M, 3)`` markers in ``MARKER_NAMES`` order, world Z-up metres, NaN = missing.
+        weights: ``(M,)`` non-negative marker weights.
+        x_prev: ``(28,)`` previous solution (root 6 + q 22).
+        keypoints_world_m, keypoint_weights: optional ``(26, 3)`` Halpe26 targets and ``(26,)``
+            weights, used when ``config.keypoint_weight > 0``.
+    """
+    assert targets_world_m.shape == (len(MARKER_NAMES), 3), targets_world_m.shape
+    assert weights.shape == (len(MARKER_NAMES),), weights.shape
+    assert x_prev.shape == (NUM_UNKNOWNS,), x_prev.shape
+    return _solve(model, targets_world_m, weights, x_prev, x_prev, config, config.iterations,
+                  keypoints_world_m, keypoint_weights)
+
+
+def solve_sequence(
+    model, targets, weights, x0, config: IKConfig = IKConfig(),
+    keypoints=None, keypoint_weights=None,
+) -> IKResult:
+    """Solve ``T`` frames in order with ``lax.scan``, each warm-started from the previous solution.
+
+    Args:
+        targets: ``(T, M, 3)`` world metres (NaN = missing); ``weights``: ``(T, M)`` or ``(M,)``.
+        x0: ``(28,)`` state before the first frame (e.g. :func:`initial_pose` of frame 0).
+        keypoints, keypoint_weights: optional ``(T, 26, 3)`` and ``(T, 26)`` or ``(26,)``.
+    Returns:
+        :class:`IKResult` with a leading ``T`` axis.
+    """
+    n_frames = targets.shape[0]
+    assert targets.shape[1:] == (len(MARKER_NAMES), 3), targets.shape
+    assert x0.shape == (NUM_UNKNOWNS,), x0.shape
+    weights = jnp.broadcast_to(weights, targets.shape[:2])
+    xs = {"t": targets, "w": weights}
+    if keypoints is not None:
+        xs["kt"] = keypoints
+        xs["kw"] = jnp.broadcast_to(keypoint_weights, keypoints.shape[:2])
+
+    def step(x_prev, frame):
+        res = _solve(model, frame["t"], frame["w"], x_prev, x_prev, config, config.iterations,
+                     frame.get("kt"), frame.get("kw"))
+        return res.x, res
+
+    _, out = jax.lax.scan(step, x0, xs, length=n_frames)
+    return out
+
+
+def solve_streams(model, targets, weights, x0, config: IKConfig = IKConfig()) -> IKResult:
+    """``solve_sequence`` vmapped over independent streams: ``targets (S, T, M, 3)``,
+    ``weights (S, T, M)`` or ``(S, M)``-broadcastable, ``x0 (S, 28)``; one model for all."""
+    weights = jnp.broadcast_to(weights, targets.shape[:-1])
+    return jax.vmap(lambda t, w, x: solve_sequence(model, t, w, x, config))(targets, weights, x0)
+
+
+def _pelvis_marker_mask() -> np.ndarray:
+    return np.array([("ASIS" in n) or ("PSIS" in n) or ("HJC" in n) for n in MARKER_NAMES])
+
+
+def _kabsch(src, dst, w):
+    """Weighted rigid fit ``dst ~ R @ src + t``; ``src, dst (N, 3)``, ``w (N,)`` (zeros allowed)."""
+    wn = w / jnp.maximum(jnp.sum(w), 1e-12)
+    cs, cd = wn @ src, wn @ dst
+    H = ((src - cs) * wn[:, None]).T @ (dst - cd)
+    U, _, Vt = jnp.linalg.svd(H)
+    d = jnp.sign(jnp.linalg.det(Vt.T @ U.T))
+    D = jnp.diag(jnp.array([1.0, 1.0, 1.0], src.dtype).at[2].set(d))
+    R = Vt.T @ D @ U.T
+    return R, cd - R @ cs
+
+
+# C: OpenSim Y-up ground -> world Z-up (world (x, y, z) = ground (z, x, y)).
+_C = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def euler_from_R_ground_pelvis(R):
+    """``(tilt, list, rotation)`` of ``R = Rz(tilt) @ Rx(list) @ Ry(rotation)`` (``(3, 3)`` -> ``(3,)``)."""
+    lst = jnp.arcsin(jnp.clip(R[2, 1], -1.0, 1.0))
+    tilt = jnp.arctan2(-R[0, 1], R[1, 1])
+    rot = jnp.arctan2(-R[2, 0], R[2, 2])
+    return jnp.stack([tilt, lst, rot])
+
+
+def _limb_groups():
+    """Per limb: ``(dof mask (22,), marker mask (M,))`` for the four limbs (separable given the trunk)."""
+    from humar_jax.body import topology as topo
+    from humar_jax.body.dofs import DOF_NAMES
+
+    groups = []
+    for side in "rl":
+        for segs, stems in (
+            (("humerus", "forearm"), ("shoulder", "elbow", "forearm")),
+            (("femur", "tibia", "foot"), ("hip", "knee", "ankle")),
+        ):
+            dofs = np.array([n.endswith("_" + side) and n.split("_")[0] in stems for n in DOF_NAMES])
+            seg_idx = [topo.SEG[f"{g}_{side}"] for g in segs]
+            markers = np.isin(topo.MARKER_SEGMENT, seg_idx)
+            groups.append((dofs, markers))
+    return groups
+
+
+_LIMBS = _limb_groups()
+_START_UNIT = np.random.default_rng(20021).uniform(0.05, 0.95, (64, NUM_DOFS))
+
+
+def initial_pose(model, targets_world_m, weights, config: IKConfig = IKConfig()) -> IKResult:
+    """First-frame solution from scratch, robust to the limbs' local minima.
+
+    1. Root from a weighted rigid fit (Kabsch) of the pelvis markers (ASIS, PSIS, hip centres) to
+       the neutral model; joint angles 0 (clipped into the limits); ``init_iterations`` of LM.
+    2. Multi-start: ``init_starts`` LM runs (vmapped) from that root with every limb's angles drawn
+       uniformly inside the limits (a fixed pseudo-random design, so the result is deterministic).
+    3. The limbs are separable given the trunk, so each limb (arms, legs) takes its angles from
+       the run whose markers on that limb fit best; a final LM run polishes the combination.
+    """
+    assert targets_world_m.shape == (len(MARKER_NAMES), 3), targets_world_m.shape
+    dtype = jnp.asarray(targets_world_m).dtype
+    t, w, valid = _valid_targets(targets_world_m, weights)
+    zero = jnp.zeros((NUM_UNKNOWNS,), dtype)
+    neutral = forward_kinematics(model, zero[:6], zero[6:]).markers_world_m
+    pel = jnp.asarray(_pelvis_marker_mask())
+    w_pel = jnp.where(pel & valid, 1.0, 0.0).astype(dtype)
+    w_fit = jnp.where(jnp.sum(w_pel > 0) >= 3, w_pel, jnp.where(valid, 1.0, 0.0).astype(dtype))
+    R_world, t_world = _kabsch(neutral, t, w_fit)
+    C = jnp.asarray(_C, dtype)
+    # neutral pelvis: R_world_pelvis = C, origin at 0  ->  new R_world_pelvis = R_world @ C
+    R_ground = C.T @ R_world @ C
+    root = jnp.concatenate([C.T @ t_world, euler_from_R_ground_pelvis(R_ground)])
+    lower, upper = _bounds(model, dtype)
+    x_start = jnp.clip(jnp.concatenate([root, zero[6:]]), lower, upper)
+
+    def fit(x0, iterations):
+        return _solve(model, targets_world_m, weights, x0, x0, config, iterations, None, None)
+
+    first = fit(x_start, config.init_iterations)
+    if config.init_starts == 0:
+        return first
+    lim = jnp.asarray(model.q_limits_rad, dtype)
+    q_starts = lim[:, 0] + jnp.asarray(_START_UNIT[: config.init_starts], dtype) * (lim[:, 1] - lim[:, 0])
+    limb_dofs = np.any([d for d, _ in _LIMBS], axis=0)
+    q_starts = jnp.where(limb_dofs, q_starts, first.q_rad)
+    starts = jnp.concatenate([jnp.broadcast_to(first.root, (config.init_starts, 6)), q_starts], axis=1)
+    runs = jax.vmap(lambda x0: fit(x0, config.init_iterations))(starts)
+    # candidates: the multi-start runs plus the first fit
+    xs = jnp.concatenate([runs.x, first.x[None]], axis=0)
+    errs = jnp.concatenate([runs.marker_error_m, first.marker_error_m[None]], axis=0)
+    errs = jnp.where(jnp.isfinite(errs), errs, 0.0) * w  # (K+1, M) weighted distances
+    x = first.x
+    for dofs, markers in _LIMBS:
+        score = jnp.sum(jnp.where(markers, errs**2, 0.0), axis=1)
+        best = jnp.argmin(score)
+        x = jnp.where(jnp.concatenate([np.zeros(6, bool), dofs]), xs[best], x)
+    return fit(x, config.init_iterations)
+
+
+# Jitted kernels, created once (the config's iteration counts are static pytree fields).
+solve_frame_jit = jax.jit(solve_frame)
+solve_sequence_jit = jax.jit(solve_sequence)
+solve_streams_jit = jax.jit(solve_streams)
+initial_pose_jit = jax.jit(initial_pose)

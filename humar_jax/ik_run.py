@@ -1,0 +1,232 @@
+"""NumPy-facing IK driver behind ``humar ik``: named markers in, joint angles (and a .mot) out.
+
+``run_ik`` maps a TRC's columns onto the model's markers (``MARKER_NAMES``, OpenCap ``_study``
+names) and, if present, Halpe26 keypoints; builds the subject (``calibrate_static`` on a static
+frame range, else ``default_model(height, mass)``); solves frame 0 from scratch
+(:func:`humar_jax.ik.initial_pose`) and the rest warm-started in fixed-size chunks of a jitted
+``lax.scan`` (one compile whatever the length; a progress bar between chunks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from humar_jax.body.model import MARKER_NAMES
+from humar_jax.errors import ConfigError, InputFileError
+from humar_jax.skeletons import HALPE26
+
+#: Chunk length of the jitted scan (frames); the last chunk is padded with missing markers.
+CHUNK_FRAMES = 64
+#: Fewest model markers a TRC must provide.
+MIN_MARKERS = 12
+# OpenPose/OpenCap keypoint names that differ from Halpe26's.
+_KEYPOINT_ALIASES = {"midHip": "Hip", "MidHip": "Hip"}
+
+
+@dataclass(frozen=True)
+class IKRun:
+    """Result of :func:`run_ik` (NumPy arrays).
+
+    Attributes:
+        time_s: ``(T,)``; root: ``(T, 6)`` pelvis coordinates (m, OpenSim Y-up ground; rad);
+        q_rad: ``(T, 22)``; residual_rms_m: ``(T,)``; marker_error_m: ``(T, M)`` (MARKER_NAMES);
+        converged: ``(T,)``; model: the BodyModel used; markers_used: names found in the TRC.
+    """
+
+    time_s: np.ndarray
+    root: np.ndarray
+    q_rad: np.ndarray
+    residual_rms_m: np.ndarray
+    marker_error_m: np.ndarray
+    converged: np.ndarray
+    model: object
+    markers_used: tuple[str, ...]
+
+
+def _lookup(names: tuple[str, ...]) -> dict[str, int]:
+    table = {}
+    for i, n in enumerate(names):
+        table.setdefault(n, i)
+        table.setdefault(n.lower(), i)
+    return table
+
+
+def map_markers(p_world_m: np.ndarray, names) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``(T, N, 3)`` named columns -> ``(T, M, 3)`` in ``MARKER_NAMES`` order (NaN where absent)."""
+    table = _lookup(tuple(names))
+    out = np.full(p_world_m.shape[:1] + (len(MARKER_NAMES), 3), np.nan, dtype=np.float64)
+    found = []
+    for j, name in enumerate(MARKER_NAMES):
+        i = table.get(name, table.get(name.lower()))
+        if i is not None:
+            out[:, j] = p_world_m[:, i]
+            found.append(name)
+    return out, tuple(found)
+
+
+def map_keypoints(p_world_m: np.ndarray, names) -> np.ndarray:
+    """``(T, N, 3)`` -> ``(T, 26, 3)`` Halpe26 keypoints (NaN where absent)."""
+    names = [_KEYPOINT_ALIASES.get(n, n) for n in names]
+    table = _lookup(tuple(names))
+    out = np.full(p_world_m.shape[:1] + (len(HALPE26.names), 3), np.nan, dtype=np.float64)
+    for j, name in enumerate(HALPE26.names):
+        i = table.get(name)
+        if i is not None:
+            out[:, j] = p_world_m[:, i]
+    return out
+
+
+def parse_frame_range(text: str, n_frames: int) -> tuple[int, int]:
+    """``"A:B"`` (0-based, end exclusive; ``":B"``, ``"A:"`` allowed) -> ``(A, B)`` checked against ``n_frames``."""
+    try:
+        a, b = text.split(":")
+        start = int(a) if a.strip() else 0
+        stop = int(b) if b.strip() else n_frames
+    except ValueError:
+        raise ConfigError(f"--static must look like START:STOP (frames, e.g. 0:10), got {text!r}") from None
+    if not 0 <= start < stop <= n_frames:
+        raise ConfigError(f"--static {text} is outside the file's {n_frames} frames (0-based, stop exclusive)")
+    return start, stop
+
+
+def build_model(markers_world_m, names, height_m: float, mass_kg: float, static: tuple[int, int] | None):
+    """Subject model: ``calibrate_static`` on frames ``static`` if given, else ``default_model``."""
+    if static is None:
+        from humar_jax.body.model import default_model
+
+        return default_model(height_m=height_m, mass_kg=mass_kg)
+    from humar_jax.body.calibration import calibrate_static
+
+    a, b = static
+    return calibrate_static(markers_world_m[a:b], list(names), height_m, mass_kg)
+
+
+def auto_calibrate(p_world_m, names, time_s, height_m, mass_kg, windows: int = 8,
+                   window_frames: int = 10, config=None):
+    """Subject model for a trial without a static pose: calibrate on ``windows`` evenly spaced
+    ``window_frames``-frame windows of the trial itself and keep the model whose IK over the whole
+    trial has the lowest median marker RMS (the height/mass template competes too).
+
+    Returns ``(model, label)`` where ``label`` says which candidate won.
+    """
+    from humar_jax.body.model import default_model
+    from humar_jax.errors import CalibrationError
+
+    n = p_world_m.shape[0]
+    candidates = [(default_model(height_m=height_m, mass_kg=mass_kg), f"height {height_m} m, mass {mass_kg} kg")]
+    starts = np.unique(np.linspace(0, max(n - window_frames, 0), windows).astype(int))
+    for a in starts:
+        b = min(a + window_frames, n)
+        try:
+            candidates.append((build_model(p_world_m, names, height_m, mass_kg, (int(a), int(b))),
+                               f"frames {a}:{b}"))
+        except CalibrationError:
+            continue  # a required marker is missing in this window
+    best = None
+    for model, label in candidates:
+        rms = np.nanmedian(run_ik(p_world_m, names, time_s, config=config, model=model).residual_rms_m)
+        if best is None or rms < best[0]:
+            best = (rms, model, label)
+    return best[1], best[2]
+
+
+def run_ik(
+    p_world_m: np.ndarray,
+    names,
+    time_s: np.ndarray,
+    height_m: float = 1.72,
+    mass_kg: float = 70.0,
+    static: tuple[int, int] | None = None,
+    config=None,
+    weights: np.ndarray | None = None,
+    model=None,
+    progress: bool = False,
+) -> IKRun:
+    """Inverse kinematics of a whole recording.
+
+    Args:
+        p_world_m: ``(T, N, 3)`` world Z-up metres (NaN = missing), columns named by ``names``.
+        time_s: ``(T,)``.
+        static: frame range ``(start, stop)`` of a standing pose to calibrate on; ``None`` to
+            scale the model from height and mass.
+        config: :class:`humar_jax.ik.IKConfig` (default ``default_config()``).
+        weights: ``(M,)`` marker weights (default OpenCap's).
+        model: a ready BodyModel (skips calibration).
+    """
+    from humar_jax import ik
+
+    p = np.asarray(p_world_m, dtype=np.float64)
+    if p.ndim != 3 or p.shape[-1] != 3 or p.shape[1] != len(names):
+        raise ValueError(f"p_world_m must be (T, {len(names)}, 3), got {p.shape}")
+    n_frames = p.shape[0]
+    targets, found = map_markers(p, names)
+    if len(found) < MIN_MARKERS:
+        raise InputFileError(
+            f"only {len(found)} of the model's {len(MARKER_NAMES)} markers are in the file "
+            f"(need >= {MIN_MARKERS}; expected OpenCap names such as {', '.join(MARKER_NAMES[:4])}); "
+            "run `humar augment` on a keypoint TRC first"
+        )
+    config = config or ik.default_config()
+    w = ik.opencap_marker_weights() if weights is None else np.asarray(weights, np.float32)
+    if model is None:
+        model = build_model(p, names, height_m, mass_kg, static)
+    keypoints = map_keypoints(p, names) if config.keypoint_weight > 0 else None
+
+    valid_frames = np.where(np.isfinite(targets).all(-1).sum(-1) >= MIN_MARKERS)[0]
+    if valid_frames.size == 0:
+        raise InputFileError(f"no frame has {MIN_MARKERS} or more visible markers")
+    first = int(valid_frames[0])
+    tgt32 = targets.astype(np.float32)
+    init = ik.initial_pose_jit(model, jnp.asarray(tgt32[first]), jnp.asarray(w), config)
+    x = init.x
+    out = {k: [] for k in ("x", "rms", "err", "conv")}
+    iterator = range(0, n_frames, CHUNK_FRAMES)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_frames, unit="frame", desc="ik")
+    for start in iterator:
+        stop = min(start + CHUNK_FRAMES, n_frames)
+        chunk = np.full((CHUNK_FRAMES, len(MARKER_NAMES), 3), np.nan, np.float32)
+        chunk[: stop - start] = tgt32[start:stop]
+        if keypoints is not None:
+            kchunk = np.full((CHUNK_FRAMES, len(HALPE26.names), 3), np.nan, np.float32)
+            kchunk[: stop - start] = keypoints[start:stop]
+            res = ik.solve_sequence_jit(model, jnp.asarray(chunk), jnp.asarray(w), x, config,
+                                        jnp.asarray(kchunk), jnp.ones(len(HALPE26.names), jnp.float32))
+        else:
+            res = ik.solve_sequence_jit(model, jnp.asarray(chunk), jnp.asarray(w), x, config)
+        k = stop - start
+        x = res.x[k - 1]
+        out["x"].append(np.asarray(res.x[:k]))
+        out["rms"].append(np.asarray(res.residual_rms_m[:k]))
+        out["err"].append(np.asarray(res.marker_error_m[:k]))
+        out["conv"].append(np.asarray(res.converged[:k]))
+        if bar is not None:
+            bar.update(k)
+    if bar is not None:
+        bar.close()
+    xs = np.concatenate(out["x"]).astype(np.float64)
+    return IKRun(
+        time_s=np.asarray(time_s, dtype=np.float64),
+        root=xs[:, :6],
+        q_rad=xs[:, 6:],
+        residual_rms_m=np.concatenate(out["rms"]).astype(np.float64),
+        marker_error_m=np.concatenate(out["err"]).astype(np.float64),
+        converged=np.concatenate(out["conv"]),
+        model=model,
+        markers_used=found,
+    )
+
+
+def ik_trc(trc_path: str | Path, up: str | None = None, **kwargs) -> IKRun:
+    """:func:`run_ik` on a TRC file (Y-up or Z-up; detected when ``up`` is None)."""
+    from humar_jax.data.trc import read_trc_world
+
+    trc, p_world, _ = read_trc_world(trc_path, up=up)
+    return run_ik(p_world, trc.names, trc.time_s, **kwargs)
