@@ -338,6 +338,40 @@ def check_subject(height_m, mass_kg) -> None:
             raise HumarError(f"subject {what} {bad:g} is outside [{lo:g}, {hi:g}]: give it in {hint}")
 
 
+#: Plausible ratio of the median mid-hip -> Neck distance to the subject's height (about 0.3 for
+#: adults); outside it the keypoints are not in metres (a TRC whose ``Units`` header is wrong) or the
+#: height is wrong.
+TRUNK_RATIO_RANGE = (0.1, 0.6)
+
+
+def check_keypoint_scale(kp_world_m: np.ndarray, height_m: float, source: str = "the keypoints") -> None:
+    """Refuse keypoints whose size does not fit the subject's height (NumPy, whole sequences).
+
+    ``kp_world_m (T, 26, 3)`` HALPE26. The median over frames of ``|Neck - mid-hip|`` divided by
+    ``height_m`` must lie in :data:`TRUNK_RATIO_RANGE`; a TRC in millimetres labelled ``m`` (or the
+    reverse) is off by 1000 and gets a :class:`HumarError` saying so. Frames lacking either point
+    are ignored; a sequence with none is not checked.
+    """
+    kp = np.asarray(kp_world_m, dtype=float)
+    mid = 0.5 * (kp[:, _RHIP] + kp[:, _LHIP])
+    trunk = np.linalg.norm(kp[:, HALPE26.index("Neck")] - mid, axis=-1)
+    trunk = trunk[np.isfinite(trunk)]
+    if trunk.size == 0:
+        return
+    ratio = float(np.median(trunk)) / float(height_m)
+    lo, hi = TRUNK_RATIO_RANGE
+    if not lo <= ratio <= hi:
+        hint = ""
+        for unit, f in (("millimetres", 1e-3), ("centimetres", 1e-2), ("metres", 1e3)):
+            if lo <= ratio * f <= hi:
+                hint = f" The file's numbers look like {unit}: fix the TRC's Units header (line 3) or convert it."
+        raise HumarError(
+            f"{source}: the mid-hip to Neck distance is {np.median(trunk):.4g} m for a subject "
+            f"{height_m:g} m tall (ratio {ratio:.3g}, expected {lo:g}-{hi:g}), so the keypoints are not "
+            f"in metres or the height is wrong.{hint}"
+        )
+
+
 def init_state(aug: Augmenter, batch_shape: tuple[int, ...] = ()) -> tuple:
     """Zero LSTM state: per part one float32 array ``(layers, 2, *batch_shape, hidden)``.
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import jax
@@ -46,6 +47,17 @@ class TrainConfig:
     val_fraction: float = 0.2
     seed: int = 0
 
+    def __post_init__(self):
+        for name in ("num_layers", "hidden", "batch_size", "epochs", "steps_per_epoch"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"training {name} must be at least 1, got {getattr(self, name)}")
+        if self.window < 2:
+            raise ConfigError(f"the training window must be at least 2 frames, got {self.window}")
+        if not self.learning_rate > 0:
+            raise ConfigError(f"the learning rate must be positive, got {self.learning_rate}")
+        if not 0.0 <= self.val_fraction < 1.0:
+            raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+
 
 def default_config() -> TrainConfig:
     return TrainConfig()
@@ -72,9 +84,10 @@ def pairs_from_arrays(keypoints_world_m, markers_world_m, height_m, mass_kg, mar
     ms = tuple(float(m) for m in np.broadcast_to(np.asarray(mass_kg, float), (len(kps),)))
     for h, m in zip(hs, ms):
         A.check_subject(h, m)
-    for k, m in zip(kps, mks):
+    for i, (k, m) in enumerate(zip(kps, mks)):
         if k.ndim != 3 or k.shape[1:] != (HALPE26.size, 3):
             raise ValueError(f"keypoints must be (T, 26, 3) HALPE26, got {k.shape}")
+        A.check_keypoint_scale(k, hs[i], source=f"training trial {i + 1}")
         if m.shape != (k.shape[0], len(marker_names), 3):
             raise ConfigError(f"markers {m.shape} do not match keypoints {k.shape} and {len(marker_names)} names")
     return Pairs(kps, mks, hs, ms, tuple(marker_names))
@@ -158,6 +171,21 @@ def _loss_fn(net, params, x, y):
     return jnp.sum(err**2) / jnp.maximum(jnp.sum(mask), 1)
 
 
+#: Adam behind global-norm clipping; the learning rate is a traced hyper-parameter (set in the
+#: optimiser state), so the jitted step below is built once and reused by every :func:`train` call.
+_OPTIMISER = optax.chain(optax.clip_by_global_norm(1.0), optax.inject_hyperparams(optax.adam)(learning_rate=1e-3))
+
+
+@partial(jax.jit, static_argnums=0)
+def _train_step(net, params, opt_state, x, y):
+    loss, grads = jax.value_and_grad(lambda p: _loss_fn(net, p, x, y))(params)
+    updates, opt_state = _OPTIMISER.update(grads, opt_state, params)
+    return optax.apply_updates(params, updates), opt_state, loss
+
+
+_val_loss = jax.jit(_loss_fn, static_argnums=0)
+
+
 def train(
     pairs: Pairs,
     feature_names: tuple[str, ...] = A.LOWER_FEATURES,
@@ -197,16 +225,8 @@ def train(
     zeros = jnp.zeros((1, config.hidden))
     carry0 = tuple((zeros, zeros) for _ in range(config.num_layers))
     params = net.init(key, carry0, jnp.zeros((1, x_all.shape[1])))["params"]
-    opt = optax.chain(optax.clip_by_global_norm(1.0), optax.adam(config.learning_rate))
-    opt_state = opt.init(params)
-
-    @jax.jit
-    def train_step(params, opt_state, x, y):
-        loss, grads = jax.value_and_grad(lambda p: _loss_fn(net, p, x, y))(params)
-        updates, opt_state = opt.update(grads, opt_state, params)
-        return optax.apply_updates(params, updates), opt_state, loss
-
-    val_loss_jit = jax.jit(lambda p, x, y: _loss_fn(net, p, x, y))
+    opt_state = _OPTIMISER.init(params)
+    opt_state[1].hyperparams["learning_rate"] = jnp.asarray(config.learning_rate, jnp.float32)
     rng = np.random.default_rng(config.seed)
     mean_h = float(np.mean(pairs.height_m))
 
@@ -226,7 +246,7 @@ def train(
         for x, y in val_io:
             xn = jnp.asarray(((x - mean) / std)[None], jnp.float32)
             n = int(np.sum(np.isfinite(y)))
-            tot += float(val_loss_jit(p, xn, jnp.asarray(y[None], jnp.float32))) * n
+            tot += float(_val_loss(net, p, xn, jnp.asarray(y[None], jnp.float32))) * n
             cnt += n
         return tot / max(cnt, 1)
 
@@ -239,7 +259,7 @@ def train(
     for _epoch in bar:
         losses = []
         for _ in range(config.steps_per_epoch):
-            params, opt_state, loss = train_step(params, opt_state, *batch())
+            params, opt_state, loss = _train_step(net, params, opt_state, *batch())
             losses.append(float(loss))
         tl, vl = float(np.mean(losses)), validate(params)
         history["train_loss"].append(tl)

@@ -24,6 +24,7 @@ the check. Every rig is checked by :func:`~humar_jax.cameras.validate_rig` (a no
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import tomllib
@@ -327,9 +328,13 @@ def write_calibration_opencv(path, rig: CameraRig) -> Path:
     validate_rig(rig)
     names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
     tmp = path.with_name(path.name + ".tmp" + path.suffix)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
     fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
     if not fs.isOpened():
-        raise InputFileError(f"cannot write {path}")
+        raise InputFileError(f"cannot write {path} (is its folder writable?)")
     fs.startWriteStruct("names", cv2.FILE_NODE_SEQ)
     for n in names:
         fs.write("", n)
@@ -450,8 +455,13 @@ def _toml_key(key: str) -> str:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(text)
+        tmp.replace(path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
 

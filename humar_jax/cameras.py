@@ -283,15 +283,6 @@ def rotation_from_rodrigues(rvec: jax.Array) -> jax.Array:
     return jnp.eye(3, dtype=Kx.dtype) + a * Kx + b * (Kx @ Kx)
 
 
-def rig_from_rodrigues(K, dist, rvec, tvec_m, names=(), size_wh=()) -> CameraRig:
-    """A rig from OpenCV-style extrinsics: Rodrigues ``rvec (V, 3)`` and ``tvec_m (V, 3)`` world->camera."""
-    import cv2
-
-    rvec = np.asarray(rvec, dtype=np.float64).reshape(-1, 3)
-    R = np.stack([cv2.Rodrigues(r)[0] for r in rvec])
-    return make_rig(K, dist, R, tvec_m, names, size_wh)
-
-
 # --------------------------------------------------------------------------------------------------
 # Undistortion
 # --------------------------------------------------------------------------------------------------

@@ -110,6 +110,8 @@ def read_gray(path) -> np.ndarray:
     """``(H, W)`` uint8 grey image; :class:`InputFileError` when unreadable."""
     import cv2
 
+    if not Path(path).is_file():
+        raise InputFileError(f"image not found: {path}")
     img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise InputFileError(f"cannot read image {path} (missing, truncated or not an image)")

@@ -222,10 +222,13 @@ def test_missing_weights_names_the_install_command(tmp_path, monkeypatch, shared
     assert rc == 2 and "humar augmenter install" in capsys.readouterr().err
 
 
-def test_install_from_dir_converts_the_same_weights(weights_dir, aug, tmp_path):
+def test_install_from_dir_converts_the_same_weights(weights_dir, aug, demo_kp, tmp_path):
     # --from a folder holding v0.3_lower/ and v0.3_upper/ (the installed copy of the wheel's files)
     assert cli_main(["augmenter", "install", "--from", str(weights_dir), "--dir", str(tmp_path / "w")]) == 0
     again = load_installed(tmp_path / "w")
+    # the fresh conversion runs like onnxruntime on the ONNX graphs it was converted from
+    ours = np.asarray(A.augment_sequence(again, demo_kp[:20], H_DEMO, M_DEMO))
+    np.testing.assert_allclose(ours, ort_reference(tmp_path / "w", demo_kp[:20], H_DEMO, M_DEMO), atol=1e-5, rtol=0)
     for p, q in zip(aug.parts, again.parts):
         for key in p.params:
             for name in p.params[key]:
@@ -250,6 +253,19 @@ def test_train_on_real_pairs_loss_decreases(shared_data, tmp_path):
     b = np.asarray(A.augment_sequence(A.Augmenter((part,)), kp, H_WALK, M_WALK))
     np.testing.assert_allclose(a, b, atol=1e-6, rtol=0)
     assert (tmp_path / "ck" / "best.msgpack").is_file()
+    # the same through the CLI (same shapes: the jitted step is reused), then used by `humar augment`
+    cli = ["augmenter", "train", "--keypoints", str(walk), "--markers", str(walk), "--height", str(H_WALK),
+           "--mass", str(M_WALK), "--features", "upper", "--responses", ",".join(A.UPPER_RESPONSES), "--layers", "2",
+           "--hidden", "32", "--window", "20", "--batch-size", "8", "--epochs", "1", "--steps-per-epoch", "3",
+           "--out", str(tmp_path / "cli")]
+    assert cli_main(cli) == 0
+    assert T.load_trained(tmp_path / "cli").marker_names == A.UPPER_RESPONSES
+    out = tmp_path / "walk_aug.trc"
+    assert cli_main(["augment", "--trc", str(walk), "--height", str(H_WALK), "--mass", str(M_WALK), "--out", str(out),
+                     "--model", str(tmp_path / "ck" / "last")]) == 0
+    _, pw, _ = read_trc_world(out)
+    np.testing.assert_allclose(pw[:20, -8:], a, atol=1e-5, rtol=0)  # the trained markers, in the input's frame
+    assert cli_main(cli[:4] + [str(walk)] + cli[4:]) == 2  # 2 keypoint files, 1 marker file
 
 
 def test_missing_input_keypoints_are_named(aug):
@@ -264,10 +280,54 @@ def test_missing_input_keypoints_are_named(aug):
     np.testing.assert_allclose(kp[:, HALPE26.index("Neck")], expected)
 
 
-def test_install_from_a_folder_without_weights_is_refused(tmp_path):
+def test_install_from_a_folder_without_weights_is_refused(tmp_path, weights_dir):
+    import shutil
+
     from humar_jax.errors import InputFileError
 
     (tmp_path / "src").mkdir()
     with pytest.raises(InputFileError, match="v0.3_lower"):
         install_weights(tmp_path / "src", tmp_path / "dst")
     assert not (tmp_path / "dst" / "install.json").exists()
+    # a truncated upper model: refused before anything is written, so an existing install survives
+    broken = tmp_path / "broken"
+    shutil.copytree(weights_dir / "v0.3_lower", broken / "v0.3_lower")
+    shutil.copytree(weights_dir / "v0.3_upper", broken / "v0.3_upper")
+    onnx_file = broken / "v0.3_upper" / "model.onnx"
+    onnx_file.write_bytes(onnx_file.read_bytes()[:4000])
+    with pytest.raises(InputFileError, match="not a readable ONNX model"):
+        install_weights(broken, tmp_path / "dst")
+    assert not (tmp_path / "dst").exists()
+    wheel = tmp_path / "pose2sim-0.1-py3-none-any.whl"
+    wheel.write_text("not a zip")
+    with pytest.raises(InputFileError, match="not a readable wheel"):
+        install_weights(wheel, tmp_path / "dst")
+
+
+def test_cli_refuses_wrong_units_up_axis_and_window(shared_data, weights_dir, tmp_path, capsys):
+    src = require(shared_data / f"{DEMO}.trc")
+    lines = src.read_text().splitlines(keepends=True)
+    header = lines[2].split("\t")
+    assert header[4] == "m"
+    header[4] = "mm"  # numbers in metres, header saying millimetres
+    mislabelled = tmp_path / "mislabelled.trc"
+    mislabelled.write_text("".join(lines[:2] + ["\t".join(header)] + lines[3:]))
+    out = tmp_path / "out.trc"
+    base = ["augment", "--height", "1.72", "--mass", "70", "--out", str(out), "--weights", str(weights_dir)]
+    assert cli_main([*base, "--trc", str(mislabelled)]) == 2
+    assert "look like metres" in capsys.readouterr().err
+    # a Y-up file read as Z-up is refused, naming the right axis
+    assert cli_main([*base, "--trc", str(src), "--up", "z"]) == 2
+    assert "--up y" in capsys.readouterr().err
+    assert cli_main([*base, "--trc", str(src), "--window", "-1"]) == 2
+    assert "--window" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_keypoint_scale_check_against_height(demo_kp, walk_kp):
+    A.check_keypoint_scale(demo_kp, H_DEMO)
+    A.check_keypoint_scale(walk_kp, H_WALK)
+    with pytest.raises(HumarError, match="look like millimetres"):
+        A.check_keypoint_scale(demo_kp * 1000.0, H_DEMO)
+    with pytest.raises(HumarError, match="height is wrong"):
+        A.check_keypoint_scale(demo_kp, 0.6)  # a 0.6 m subject with an adult's trunk

@@ -235,11 +235,6 @@ def test_panoptic_projection_matches_cv2(shared_data):
 
 
 def test_millimetres_refused_and_converted(tmp_path, toml_path):
-    text = toml_path.read_text()
-    raw = tomllib.loads(text)
-    for cam in raw.values():
-        if "translation" in cam:
-            cam["translation"] = [1000.0 * x for x in cam["translation"]]
     with jax.enable_x64(True):
         rig = read_calibration(toml_path)
         mm = make_rig(_np(rig)["K"], _np(rig)["dist"], _np(rig)["R_cam_world"], 1000.0 * _np(rig)["t_cam_world_m"],
@@ -304,6 +299,12 @@ def test_bad_files_named_in_errors(tmp_path, toml_path, shared_data):
     rot.write_text(require(shared_data / CALIB / "Calib.qca.txt").read_text().replace('viewrotation="0"', 'viewrotation="90"', 1))
     with pytest.raises(CalibrationError, match="cam_01.*viewrotation"):
         read_calibration(rot)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    rig = read_calibration(toml_path)
+    for dst in ("c.toml", "c.yml"):
+        with pytest.raises(InputFileError, match=f"cannot write .*{dst}"):
+            (write_calibration_toml if dst.endswith("toml") else write_calibration_opencv)(blocker / dst, rig)
     with pytest.raises(InputFileError, match="unknown calibration format"):
         p = tmp_path / "calib.txt"
         p.write_text("x")

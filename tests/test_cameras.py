@@ -17,6 +17,7 @@ from humar_jax.errors import CalibrationError
 # jitted once, shared by all tests (retraced once per dtype)
 project_jit = jax.jit(project)
 undistort_jit = jax.jit(undistort_points, static_argnames=("iterations", "has_points_axis"))
+rodrigues_jit = jax.jit(rotation_from_rodrigues)
 
 
 def _raw_cameras(seed=0, V=3, skew=False):
@@ -81,15 +82,17 @@ def test_project_grad_matches_finite_differences(raw, points):
         rig = make_rig(K, D, R, T)
         p = jnp.asarray(points[:5])
 
+        @jax.jit
         def f_points(x):
             return jnp.sum(jnp.sin(project(rig, x)[0] / 100.0))
 
+        @jax.jit
         def f_rig(k, d):
             r = CameraRig(K=k, dist=d, R_cam_world=rig.R_cam_world, t_cam_world_m=rig.t_cam_world_m)
             return jnp.sum(jnp.sin(project(r, p)[0] / 100.0))
 
-        g = np.asarray(jax.grad(f_points)(p))
-        gk, gd = (np.asarray(a) for a in jax.grad(f_rig, argnums=(0, 1))(rig.K, rig.dist))
+        g = np.asarray(jax.jit(jax.grad(f_points))(p))
+        gk, gd = (np.asarray(a) for a in jax.jit(jax.grad(f_rig, argnums=(0, 1)))(rig.K, rig.dist))
         h = 1e-6
         for idx in [(0, 0), (2, 1), (4, 2)]:
             e = np.zeros(points[:5].shape)
@@ -153,10 +156,10 @@ def test_rodrigues_matches_cv2_and_is_nan_safe():
     rvecs = np.concatenate([rng.normal(size=(20, 3)), np.zeros((1, 3)), 1e-9 * rng.normal(size=(2, 3)),
                             np.array([[np.pi - 1e-3, 0, 0]])])
     with jax.enable_x64(True):
-        ours = np.asarray(rotation_from_rodrigues(jnp.asarray(rvecs)))
+        ours = np.asarray(rodrigues_jit(jnp.asarray(rvecs)))
         ref = np.stack([cv2.Rodrigues(r)[0] for r in rvecs])
         np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-12)
-        g = jax.grad(lambda r: jnp.sum(rotation_from_rodrigues(r) * jnp.arange(9.0).reshape(3, 3)))(jnp.zeros(3))
+        g = jax.jit(jax.grad(lambda r: jnp.sum(rotation_from_rodrigues(r) * jnp.arange(9.0).reshape(3, 3))))(jnp.zeros(3))
         assert np.isfinite(np.asarray(g)).all()
         # at 0, dR/dr_k = [e_k]x: the gradient is the skew part of the weights
         W = np.arange(9.0).reshape(3, 3)

@@ -170,3 +170,31 @@ def test_cli_calibrate_intrinsics_and_extrinsics(shared_data, tmp_path, capsys):
     assert "x_m,y_m,z_m,u_px,v_px" in capsys.readouterr().err
     with pytest.raises(InputFileError):
         list_images(tmp_path / "nothing_here")
+
+
+def test_cli_extrinsics_from_board_images(tmp_path, capsys):
+    """`humar calibrate extrinsics --board-images`: each camera's distance to the board centre is the
+    rendered truth (frame-independent), the intrinsics are kept, and a missing --corners is refused."""
+    from humar_jax.calib_io import write_calibration_toml
+    from humar_jax.cameras import make_rig
+
+    poses = [_pose([2.5, 0.2, -0.3], [-0.1, 0.1, 1.2]), _pose([2.3, -0.3, 0.2], [-0.05, 0.15, 1.0])]
+    images = []
+    for i, (R, t) in enumerate(poses):
+        img, _ = _render(BOARD, R, t, K_SYN, seed=i)
+        images.append(tmp_path / f"cam{i + 1}.png")
+        cv2.imwrite(str(images[-1]), img)
+    calib = write_calibration_toml(tmp_path / "int.toml", make_rig(
+        [K_SYN] * 2, np.zeros((2, 5)), [np.eye(3)] * 2, np.zeros((2, 3)), ("a", "b"), [(1280, 960)] * 2))
+    out = tmp_path / "ext.toml"
+    args = ["calibrate", "extrinsics", "--calib", str(calib), "--board-images", *map(str, images), "--out", str(out)]
+    assert main(args) == 2 and "--corners" in capsys.readouterr().err
+    assert main([*args, "--corners", "4", "7", "--square-mm", "60"]) == 0
+    assert "rms_px" in capsys.readouterr().out
+    rig = read_calibration(out)
+    np.testing.assert_allclose(np.asarray(rig.K), [K_SYN] * 2, atol=1e-9)
+    centre = BOARD.object_points_m().mean(0)
+    C = np.asarray(rig.camera_centres_world_m(), float)
+    for (R, t), c in zip(poses, C):
+        np.testing.assert_allclose(np.linalg.norm(c - centre), np.linalg.norm(-R.T @ t - centre), atol=2e-3)
+        assert c[2] > 0  # z towards the cameras

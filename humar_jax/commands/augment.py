@@ -10,15 +10,18 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=float, required=True, help="subject height in metres (e.g. 1.72)")
     parser.add_argument("--mass", type=float, required=True, help="subject mass in kg (e.g. 70)")
     parser.add_argument("--out", required=True, help="output TRC: the input keypoints followed by the markers")
-    parser.add_argument("--up", choices=("y", "z"), default=None, help="input up axis (detected when omitted)")
+    parser.add_argument("--up", choices=("y", "z"), default=None,
+                        help="input up axis: y (OpenSim, Pose2Sim, OpenCap) or z; detected from the head and "
+                        "feet keypoints when omitted. The output keeps the input's axes and units")
     parser.add_argument(
         "--feet-on-floor",
         action="store_true",
         help="Pose2Sim's visual offset: shift every point vertically so that the lowest augmented "
         "marker over the trial sits at 10 mm (non-causal; off by default)",
     )
-    parser.add_argument("--window", type=int, default=0, help="re-run a fresh network over the last N frames "
-                        "at each frame (OpenCap's real-time mode) instead of streaming; 0 = streaming")
+    parser.add_argument("--window", type=int, default=0, metavar="N",
+                        help="re-run a fresh network over the last N frames at each frame (OpenCap's "
+                        "real-time mode, N = 30) instead of streaming; 0 = streaming (default)")
     parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
     parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
     parser.set_defaults(func=run)
@@ -30,7 +33,11 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax import augmenter as A
     from humar_jax.data.trc import read_trc_world, write_trc
 
+    from humar_jax.errors import ConfigError, InputFileError
+
     A.check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
+    if args.window < 0:
+        raise ConfigError(f"--window must be 0 (streaming) or a number of frames, got {args.window}")
     if args.model:
         from humar_jax.augmenter_train import load_trained
 
@@ -39,14 +46,17 @@ def run(args: argparse.Namespace) -> int:
         aug = A.load_augmenter(args.weights)
     trc, p_world, up = read_trc_world(args.trc, args.up)
     if args.up is not None:
-        import sys
-
         from humar_jax.data.trc import detect_up_axis
 
         guess = detect_up_axis(trc.names, trc.xyz)
-        if guess is not None and guess != up:
-            print(f"warning: --up {up} given, but the keypoints look {guess.upper()}-up", file=sys.stderr)
+        if guess in ("y", "z") and guess != up:
+            raise InputFileError(
+                f"{args.trc}: --up {up} given, but the head keypoints are above the feet along "
+                f"{guess.upper()}, so the file is {guess.upper()}-up; the markers would be wrong. "
+                f"Pass --up {guess} or leave --up out to use the detected axis."
+            )
     kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
+    A.check_keypoint_scale(kp, args.height, source=str(args.trc))
     if args.window > 0:
         markers = np.asarray(A.augment_windowed(aug, kp, args.height, args.mass, window=args.window), dtype=float)
     else:
@@ -61,7 +71,10 @@ def run(args: argparse.Namespace) -> int:
         shift = float(np.nanmin(markers[..., 2])) - 0.01
         out[..., 2] -= shift
     names = [trc.names[i] for i in keep] + list(aug.marker_names)
-    write_trc(args.out, names, out, trc.rate_hz, up=up, units=trc.units, start_frame=int(trc.frame_numbers[0]))
+    try:
+        write_trc(args.out, names, out, trc.rate_hz, up=up, units=trc.units, start_frame=int(trc.frame_numbers[0]))
+    except OSError as exc:
+        raise InputFileError(f"cannot write {args.out}: {exc.strerror or exc}") from None
     flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
     print(
         f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "

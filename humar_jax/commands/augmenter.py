@@ -24,15 +24,17 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="comma list of markers to predict (default: every non-keypoint marker of the marker TRC)")
     t.add_argument("--out", required=True, help="checkpoint folder (best.msgpack/json, last.msgpack/json)")
     t.add_argument("--up", choices=("y", "z"), default=None, help="up axis of the TRCs (detected when omitted)")
-    t.add_argument("--epochs", type=int, default=None)
-    t.add_argument("--steps-per-epoch", type=int, default=None)
-    t.add_argument("--batch-size", type=int, default=None)
+    t.add_argument("--epochs", type=int, default=None, help="epochs (default 20); a checkpoint is written after each")
+    t.add_argument("--steps-per-epoch", type=int, default=None, help="optimiser steps per epoch (default 50)")
+    t.add_argument("--batch-size", type=int, default=None, help="random windows per step (default 32)")
     t.add_argument("--window", type=int, default=None, help="training window in frames (default 30)")
     t.add_argument("--layers", type=int, default=None, help="stacked LSTMs (default 4, OpenCap lower)")
     t.add_argument("--hidden", type=int, default=None, help="LSTM width (default 128)")
     t.add_argument("--lr", type=float, default=None, help="Adam learning rate (default 1e-3)")
-    t.add_argument("--val-fraction", type=float, default=None)
-    t.add_argument("--seed", type=int, default=None)
+    t.add_argument("--val-fraction", type=float, default=None,
+                   help="share held out for validation (default 0.2): whole trials when there are several, "
+                        "else the last frames of the trial")
+    t.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
     t.set_defaults(func=run_train)
 
 
@@ -60,18 +62,19 @@ def run_train(args: argparse.Namespace) -> int:
         if len(getattr(args, opt)) not in (1, len(args.keypoints)):
             raise ConfigError(f"give one --{opt} or one per trial ({len(args.keypoints)})")
     responses = None if args.responses is None else tuple(s.strip() for s in args.responses.split(","))
-    pairs = T.pairs_from_trc(args.keypoints, args.markers, args.height, args.mass, responses, args.up)
     overrides = {
         "epochs": args.epochs, "steps_per_epoch": args.steps_per_epoch, "batch_size": args.batch_size,
         "window": args.window, "num_layers": args.layers, "hidden": args.hidden,
         "learning_rate": args.lr, "val_fraction": args.val_fraction, "seed": args.seed,
     }  # fmt: skip
     config = dataclasses.replace(T.default_config(), **{k: v for k, v in overrides.items() if v is not None})
+    pairs = T.pairs_from_trc(args.keypoints, args.markers, args.height, args.mass, responses, args.up)
     _, history = T.train(pairs, features, config, checkpoint_dir=args.out, name="custom")
-    vl = min(history["val_loss"]) if history["val_loss"] else float("nan")
+    scored = [(v, r) for v, r in zip(history["val_loss"], history["val_rmse_mm"]) if v == v]  # drop NaN
+    quality = (f"best validation loss {min(scored)[0]:.3e} (RMSE {min(scored)[1]:.1f} mm)" if scored
+               else f"final training loss {history['train_loss'][-1]:.3e} (no validation split)")
     print(
-        f"trained {len(pairs.marker_names)} markers from {len(features)} keypoints; best validation loss "
-        f"{vl:.3e} (RMSE {min(history['val_rmse_mm']):.1f} mm); checkpoints in {args.out} "
-        f"(use: humar augment --model {args.out}/best ...)"
+        f"trained {len(pairs.marker_names)} markers from {len(features)} keypoints; {quality}; checkpoints "
+        f"in {args.out} (use: humar augment --model {args.out}/best ...)"
     )
     return 0

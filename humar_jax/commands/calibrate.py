@@ -85,8 +85,10 @@ def _board(args):
     return Board(corners_cols_rows=tuple(args.corners), square_m=args.square_mm / 1000.0)
 
 
-def _print_table(rig, rms=None, file=sys.stdout) -> None:
+def _print_table(rig, rms=None, file=None) -> None:
     import numpy as np
+
+    file = file or sys.stdout  # looked up per call: sys.stdout may have been replaced since import
 
     C = np.asarray(rig.camera_centres_world_m(), np.float64)
     print(f"{'camera':>10} {'w x h':>11} {'fx':>9} {'fy':>9} {'cx':>8} {'cy':>8} {'k1':>8} {'k2':>8} "
