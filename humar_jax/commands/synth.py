@@ -1,0 +1,63 @@
+"""``humar synth``: generate the HUMAR-S synthetic continuous-action dataset (npz + manifest.json)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, help="output folder (created; must not already hold a dataset)")
+    parser.add_argument("--subjects", type=int, default=11, help="number of subjects (paper: 11)")
+    parser.add_argument("--trials", type=int, default=10, help="trials per subject (paper: 10)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives identical arrays")
+    parser.add_argument("--rate-hz", type=float, default=10.0, help="frame rate in Hz (paper: 10; 10-60 typical)")
+    parser.add_argument("--duration-s", type=float, default=180.0, help="trial duration in seconds (paper: 180)")
+    parser.add_argument("--rig", choices=("default", "wide", "converging", "moving"), default="default",
+                        help="camera rig: the paper's 30 cm parallel pair, a 2 m baseline, toed-in 0.8 m, or the "
+                        "default pair on a moving robot")  # fmt: skip
+    parser.add_argument("--noise", choices=("default", "clean"), default="default",
+                        help="2D detector model: full (occlusions, swaps, dropouts) or Gaussian AR(1) spread only")
+    parser.add_argument("--overwrite", action="store_true", help="replace a dataset already in --out")
+    parser.add_argument("--derived", action="store_true",
+                        help="also compute the derived inputs (triangulated JCPs, augmented markers, IK angles) "
+                        "with the project's stages; needs `humar augmenter install`")
+    parser.add_argument("--derived-only", action="store_true",
+                        help="compute the derived inputs of the dataset already in --out (cached per trial)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from humar_jax.data.synth import noise
+    from humar_jax.data.synth.files import write_dataset
+    from humar_jax.data.synth.render import RenderConfig
+    from humar_jax.data.synth.sessions import SessionConfig
+
+    config = SessionConfig(num_subjects=args.subjects, trials_per_subject=args.trials,
+                           trial_duration_s=args.duration_s, rate_hz=args.rate_hz)  # fmt: skip
+    if args.derived_only:
+        from humar_jax.data.synth.derived import derive_dataset
+        from humar_jax.data.synth.files import SynthDataset
+
+        t0 = time.perf_counter()
+        out = derive_dataset(SynthDataset(args.out), overwrite=args.overwrite, progress=not args.no_progress)
+        print(f"wrote derived inputs to {out} in {time.perf_counter() - t0:.1f} s")
+        return 0
+    config.validate()
+    nc = noise.default_config() if args.noise == "default" else noise.clean_config()
+    t0 = time.perf_counter()
+    path = write_dataset(args.out, config, RenderConfig(rig=args.rig, noise=nc), seed=args.seed,
+                         overwrite=args.overwrite, progress=not args.no_progress)  # fmt: skip
+    size = sum(p.stat().st_size for p in path.parent.rglob("*") if p.is_file())
+    print(f"wrote {path.parent}: {args.subjects} x {args.trials} trials at {args.rate_hz:g} Hz "
+          f"({size / 1e6:.1f} MB) in {time.perf_counter() - t0:.1f} s")  # fmt: skip
+    if args.derived:
+        from humar_jax.data.synth.derived import derive_dataset
+        from humar_jax.data.synth.files import SynthDataset
+
+        t1 = time.perf_counter()
+        out = derive_dataset(SynthDataset(args.out), overwrite=True, progress=not args.no_progress)
+        print(f"wrote derived inputs to {out} in {time.perf_counter() - t1:.1f} s")
+    return 0

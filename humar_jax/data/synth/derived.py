@@ -1,0 +1,132 @@
+"""Derived inputs of HUMAR-S for the paper's Table II, produced by the project's own stages from the
+noisy 2D keypoints, and cached next to the dataset:
+
+* ``jcp_tri_m (T, 26, 3)``: triangulated Halpe-26 keypoints (:func:`humar_jax.triangulation.triangulate`,
+  confidence-weighted DLT; gaps up to ``fill_max_gap_s`` interpolated as Pose2Sim does);
+* ``markers_aug_m (T, 43, 3)``: the LSTM marker augmenter's markers
+  (:func:`humar_jax.augmenter.augment_sequence`, causal);
+* ``ik_q_rad (T, 22)``, ``ik_root (T, 6)``, ``ik_rms_m (T,)``: inverse kinematics
+  (:func:`humar_jax.ik_run.run_ik`) on the augmented markers, the model calibrated on the first
+  ``static_s`` seconds (the subject stands idle before the first cue, as the paper calibrates on
+  the first pose).
+
+Layout: ``DIR/derived/s01_t01.npz`` + ``DIR/derived/derived.json`` (settings). Needs the augmenter
+weights (``humar augmenter install``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from humar_jax import triangulation as TRI
+from humar_jax.body.model import MARKER_NAMES
+from humar_jax.errors import InputFileError
+
+DERIVED_VERSION = 1
+
+
+@dataclass(frozen=True)
+class DerivedConfig:
+    triangulation: TRI.TriangulationConfig = field(default_factory=TRI.default_config)
+    fill_max_gap_s: float = 1.0
+    static_s: float = 1.5
+    weights_dir: str | None = None
+
+
+def default_config() -> DerivedConfig:
+    return DerivedConfig()
+
+
+def triangulate_trial(trial: dict, rig, config: DerivedConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``(T, 26, 3)`` triangulated keypoints (gaps filled) and ``(T, 26)`` raw validity."""
+    uv = jnp.asarray(trial["kp2d_px"])
+    conf = jnp.asarray(trial["kp2d_conf"])
+    if "R_cam_world" in trial:  # moving rig: per-frame extrinsics
+        T = uv.shape[0]
+        rig_t = dataclasses.replace(
+            rig, K=jnp.broadcast_to(rig.K, (T,) + rig.K.shape), dist=jnp.broadcast_to(rig.dist, (T,) + rig.dist.shape),
+            R_cam_world=jnp.asarray(trial["R_cam_world"]), t_cam_world_m=jnp.asarray(trial["t_cam_world_m"]))  # fmt: skip
+        res = jax.vmap(lambda r, u, c: TRI.triangulate(r, u, c, config.triangulation))(rig_t, uv, conf)
+    else:
+        res = TRI.triangulate(rig, uv, conf, config.triangulation)
+    p = np.asarray(res.p_world_m, np.float64)
+    valid = np.asarray(res.valid)
+    rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
+    filled, _ = TRI.fill_gaps(p, "cubic", max(1, int(round(config.fill_max_gap_s * rate))))
+    return filled, valid
+
+
+def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) -> dict[str, np.ndarray]:
+    from humar_jax.augmenter import augment_sequence
+    from humar_jax.ik_run import run_ik
+
+    jcp, valid = triangulate_trial(trial, rig, config)
+    h, m = float(subject["height_m"]), float(subject["mass_kg"])
+    kp_in = np.where(np.isfinite(jcp), jcp, np.nan).astype(np.float32)
+    markers = np.asarray(augment_sequence(aug, kp_in, h, m), np.float64)
+    rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
+    n_static = max(2, int(round(config.static_s * rate)))
+    ik = run_ik(markers, MARKER_NAMES, trial["time_s"], h, m, static=(0, n_static))
+    return dict(
+        jcp_tri_m=jcp.astype(np.float32), jcp_tri_valid=valid, markers_aug_m=markers.astype(np.float32),
+        ik_q_rad=ik.q_rad.astype(np.float32), ik_root=ik.root.astype(np.float32),
+        ik_rms_m=ik.residual_rms_m.astype(np.float32),
+    )  # fmt: skip
+
+
+def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = False, progress: bool = True,
+                   keys=None) -> Path:
+    """Compute (or reuse the cached) derived inputs of every trial of ``ds`` (a SynthDataset)."""
+    from humar_jax.augmenter import load_augmenter
+
+    config = config or default_config()
+    aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
+    out = ds.root / "derived"
+    out.mkdir(exist_ok=True)
+    rig = ds.rig()
+    keys = list(keys or ds.keys)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(keys), unit="trial", desc="derived")
+    for s, t in keys:
+        path = out / f"s{s:02d}_t{t:02d}.npz"
+        if overwrite or not path.exists():
+            arrays = derive_trial(ds.trial(s, t), rig, ds.subject(s), aug, config)
+            tmp = path.with_name(path.name + ".part")
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+            os.replace(tmp, path)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    meta = dict(version=DERIVED_VERSION, config=_plain(dataclasses.asdict(config)))
+    (out / "derived.json").write_text(json.dumps(meta, indent=1))
+    return out
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, float) and not np.isfinite(x):
+        return str(x)
+    return x
+
+
+def load_derived(ds, subject: int, trial: int) -> dict[str, np.ndarray]:
+    """The cached derived arrays of one trial (run :func:`derive_dataset` first)."""
+    path = ds.root / "derived" / f"s{subject:02d}_t{trial:02d}.npz"
+    if not path.is_file():
+        raise InputFileError(f"{path} not found; compute the derived inputs with `humar synth --out {ds.root} --derived-only`")
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
