@@ -231,6 +231,58 @@ def _gauss_newton(rig, p, uv_px, w, steps: int):
     return jax.lax.fori_loop(0, steps, body, p)
 
 
+def _view_mask(uv_px, conf, min_confidence):
+    """``(ok (..., V, K), weights (..., V, K), uv (..., V, K, 2) with 0 where masked)``."""
+    ok = (jnp.all(jnp.isfinite(uv_px), axis=-1) & jnp.isfinite(conf)
+          & (conf >= min_confidence) & (conf != 0))
+    return ok, jnp.where(ok, conf, 0.0), jnp.where(ok[..., None], uv_px, 0.0)
+
+
+def _subset_errors(rig, uv_lin, used, w_view, min_views: int):
+    """Triangulate every subset and score it.
+
+    ``uv_lin (..., K, V, 2)``, ``used (..., K, S, V)``, ``w_view (..., K, V)`` ->
+    ``(p (..., K, S, 3), err (..., K, S))``: Pose2Sim's mean pinhole reprojection error, ``inf`` for a
+    singular system, a point behind a used camera or fewer than ``min_views`` views.
+    """
+    p_s, solvable = _null_vector_points(_dlt_rows(rig, uv_lin), jnp.where(used, w_view[..., None, :], 0.0))
+    uv_hat, depth = _pinhole_px(rig, p_s)  # (..., K, S, V, 2)
+    dist_px = _safe_norm(uv_hat - uv_lin[..., None, :, :])
+    n_used = jnp.sum(used, axis=-1)
+    err = jnp.sum(jnp.where(used, dist_px, 0.0), axis=-1) / jnp.maximum(n_used, 1)
+    in_front = jnp.all(jnp.where(used, depth > 0, True), axis=-1)
+    err = jnp.where(solvable & in_front & (n_used >= min_views) & jnp.isfinite(err), err, jnp.inf)
+    return p_s, err
+
+
+def _best_subset(err, n_bad, level_np: np.ndarray, num_views: int, min_views: int, max_reproj_px):
+    """Pose2Sim's level rule: the best subset of the first feasible level under the threshold.
+
+    ``err (..., K, S)``, ``n_bad (..., K)`` masked views -> ``(s_star (..., K) int, valid (..., K))``.
+    """
+    n_levels = int(level_np.max()) + 1
+    member = jnp.asarray(level_np[None, :] == np.arange(n_levels)[:, None])  # (L, S)
+    err_ls = jnp.where(member, err[..., None, :], jnp.inf)  # (..., K, L, S)
+    best_s = jnp.argmin(err_ls, axis=-1)  # first minimum = first in combinations order
+    best_err = jnp.min(err_ls, axis=-1)
+    feasible = (n_bad[..., None] + jnp.arange(n_levels)) <= (num_views - min_views)
+    accepted = feasible & (best_err <= max_reproj_px) & jnp.isfinite(best_err)
+    level = jnp.argmax(accepted, axis=-1)
+    s_star = jnp.take_along_axis(best_s, level[..., None], axis=-1)[..., 0]
+    return s_star, jnp.any(accepted, axis=-1)
+
+
+def _refine(rig, p, valid, views, uv_raw, w_view, reproj, steps: int):
+    """Gauss-Newton on the reprojection error with distortion; keeps the DLT point where GN fails."""
+    w_ref = jnp.where(views, w_view, 0.0)
+    p_ref = _gauss_newton(rig, jnp.where(valid[..., None], p, 0.0), uv_raw, w_ref, steps)
+    uv_ref, depth_ref = cameras.project(rig, p_ref)
+    d = _safe_norm(uv_ref - uv_raw)
+    reproj_ref = jnp.sum(jnp.where(views, d, 0.0), axis=-1) / jnp.maximum(jnp.sum(views, axis=-1), 1)
+    good = jnp.all(jnp.where(views, depth_ref > 0, True), axis=-1) & jnp.isfinite(reproj_ref)
+    return jnp.where(good[..., None], p_ref, p), jnp.where(good, reproj_ref, reproj)
+
+
 @functools.partial(jax.jit, static_argnames=("min_views", "refine_steps", "undistort", "exclude"))
 def _triangulate_kernel(rig, uv_px, conf, min_confidence, max_reproj_px, *,
                         min_views: int, refine_steps: int, undistort: bool, exclude: bool):
@@ -238,63 +290,26 @@ def _triangulate_kernel(rig, uv_px, conf, min_confidence, max_reproj_px, *,
     if not jnp.issubdtype(dtype, jnp.floating):
         dtype = jnp.float32
     rig = jax.tree_util.tree_map(lambda a: jnp.asarray(a, dtype), rig)
-    uv_px = jnp.asarray(uv_px, dtype)
-    conf = jnp.asarray(conf, dtype)
     V = rig.num_views
-    ok_view = (jnp.all(jnp.isfinite(uv_px), axis=-1) & jnp.isfinite(conf)
-               & (conf >= min_confidence) & (conf != 0))  # (..., V, K)
-    uv_raw = jnp.where(ok_view[..., None], uv_px, 0.0)
-    w_view = jnp.where(ok_view, conf, 0.0)
+    ok_view, w_view, uv_raw = _view_mask(jnp.asarray(uv_px, dtype), jnp.asarray(conf, dtype), min_confidence)
     uv_lin = cameras.undistort_points(rig, uv_raw, has_points_axis=True) if undistort else uv_raw
     # keypoints first, views last: (..., K, V, ...)
-    uv_lin = jnp.swapaxes(uv_lin, -3, -2)
-    uv_raw = jnp.swapaxes(uv_raw, -3, -2)
-    ok_view = jnp.swapaxes(ok_view, -2, -1)
-    w_view = jnp.swapaxes(w_view, -2, -1)
+    uv_lin, uv_raw = jnp.swapaxes(uv_lin, -3, -2), jnp.swapaxes(uv_raw, -3, -2)
+    ok_view, w_view = jnp.swapaxes(ok_view, -2, -1), jnp.swapaxes(w_view, -2, -1)
 
     keep_np, level_np = subset_table(V, min_views, exclude)
-    keep = jnp.asarray(keep_np)  # (S, V)
-    n_levels = int(level_np.max()) + 1
-    used = ok_view[..., None, :] & keep  # (..., K, S, V)
-    p_s, solvable = _null_vector_points(_dlt_rows(rig, uv_lin), jnp.where(used, w_view[..., None, :], 0.0))
-
-    uv_hat, depth = _pinhole_px(rig, p_s)  # (..., K, S, V, 2)
-    dist_px = _safe_norm(uv_hat - uv_lin[..., None, :, :])
-    n_used = jnp.sum(used, axis=-1)
-    err = jnp.sum(jnp.where(used, dist_px, 0.0), axis=-1) / jnp.maximum(n_used, 1)
-    in_front = jnp.all(jnp.where(used, depth > 0, True), axis=-1)
-    err = jnp.where(solvable & in_front & (n_used >= min_views) & jnp.isfinite(err), err, jnp.inf)
-
-    # Pose2Sim's level rule: first feasible level whose best subset is under the threshold.
-    n_bad = V - jnp.sum(ok_view, axis=-1)  # (..., K)
-    member = jnp.asarray(level_np[None, :] == np.arange(n_levels)[:, None])  # (L, S)
-    err_ls = jnp.where(member, err[..., None, :], jnp.inf)  # (..., K, L, S)
-    best_s = jnp.argmin(err_ls, axis=-1)  # first minimum = first in combinations order
-    best_err = jnp.min(err_ls, axis=-1)
-    feasible = (n_bad[..., None] + jnp.arange(n_levels)) <= (V - min_views)
-    accepted = feasible & (best_err <= max_reproj_px) & jnp.isfinite(best_err)
-    valid = jnp.any(accepted, axis=-1)
-    level = jnp.argmax(accepted, axis=-1)
-    s_star = jnp.take_along_axis(best_s, level[..., None], axis=-1)[..., 0]  # (..., K)
+    used = ok_view[..., None, :] & jnp.asarray(keep_np)  # (..., K, S, V)
+    p_s, err = _subset_errors(rig, uv_lin, used, w_view, min_views)
+    s_star, valid = _best_subset(err, V - jnp.sum(ok_view, axis=-1), level_np, V, min_views, max_reproj_px)
 
     def pick(a):  # select subset s_star along the axis after the keypoint axis
         idx = s_star.reshape(s_star.shape + (1,) * (a.ndim - s_star.ndim))
         return jnp.take_along_axis(a, idx, axis=s_star.ndim).squeeze(s_star.ndim)
 
-    p = pick(p_s)  # (..., K, 3)
+    p, reproj = pick(p_s), pick(err)  # (..., K, 3), (..., K)
     views = pick(used) & valid[..., None]  # (..., K, V)
-    reproj = pick(err)
-
     if refine_steps > 0:
-        w_ref = jnp.where(views, w_view, 0.0)
-        p_ref = _gauss_newton(rig, jnp.where(valid[..., None], p, 0.0), uv_raw, w_ref, refine_steps)
-        uv_ref, depth_ref = cameras.project(rig, p_ref)
-        d = _safe_norm(uv_ref - uv_raw)
-        reproj_ref = jnp.sum(jnp.where(views, d, 0.0), axis=-1) / jnp.maximum(jnp.sum(views, axis=-1), 1)
-        good = jnp.all(jnp.where(views, depth_ref > 0, True), axis=-1) & jnp.isfinite(reproj_ref)
-        p = jnp.where(good[..., None], p_ref, p)
-        reproj = jnp.where(good, reproj_ref, reproj)
-
+        p, reproj = _refine(rig, p, valid, views, uv_raw, w_view, reproj, refine_steps)
     nan = jnp.asarray(jnp.nan, dtype)
     return TriangulationResult(
         p_world_m=jnp.where(valid[..., None], p, nan),

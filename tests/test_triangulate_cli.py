@@ -33,7 +33,8 @@ def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
     demo = shared_data / "pose2sim_demo"
     trial = demo / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
     calib = require(demo / "S00_Calibration" / "Calib_qualisys.toml")
-    ref = read_trc(require(trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc"))
+    ref_path = require(trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc")
+    ref = read_trc(ref_path)
     pose = [str(trial / "pose-associated" / f"cam0{i}_json") for i in range(1, 5)]
     out = tmp_path / "balancing.trc"
     # the trial's [triangulation] settings (Config.toml), spelled out although they are the defaults
@@ -42,7 +43,7 @@ def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
                "--interpolation", "cubic", "--interp-max-gap", "10", "--csv", str(tmp_path / "b.csv")])
     captured = capsys.readouterr()
     assert rc == 0, captured.err
-    assert "triangulated 100 frames x 21 keypoints" in captured.out
+    assert "triangulated 100 frames x 21 keypoints" in captured.out and "warning" not in captured.err
     got = read_trc(out)
     assert got.names == ref.names == SKEL.trc_order
     assert got.xyz.shape == ref.xyz.shape and got.rate_hz == ref.rate_hz == 60
@@ -56,6 +57,25 @@ def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
     assert err_mm.max() < 0.05  # in practice the same numbers (float32 rounding)
     csv = read_keypoints_csv(tmp_path / "b.csv")  # the per-frame result before interpolation
     assert 0.99 < csv.valid.mean() < 1.0
+    opensim = pytest.importorskip("opensim")  # OpenSim's own reader takes our file as it takes Pose2Sim's
+    ours, theirs = opensim.TimeSeriesTableVec3(str(out)), opensim.TimeSeriesTableVec3(str(ref_path))
+    assert tuple(ours.getColumnLabels()) == tuple(theirs.getColumnLabels())
+    np.testing.assert_allclose(list(ours.getIndependentColumn()), list(theirs.getIndependentColumn()), rtol=1e-12)
+    assert ours.getTableMetaDataAsString("Units") == "m" and ours.getTableMetaDataAsString("DataRate") == "60"
+    row_o, row_t = ours.getRowAtIndex(50), theirs.getRowAtIndex(50)
+    d = [np.linalg.norm([row_o[c].get(i) - row_t[c].get(i) for i in range(3)]) for c in range(ours.getNumColumns())]
+    assert max(d) < 5e-5
+
+
+def test_real_session_with_folders_out_of_order_is_warned(shared_data, tmp_path, capsys):
+    demo = shared_data / "pose2sim_demo"
+    trial = demo / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
+    calib = require(demo / "S00_Calibration" / "Calib_qualisys.toml")
+    pose = [trial / "pose-associated" / f"cam0{i}_json" for i in (2, 1, 3, 4)]  # cam01 and cam02 swapped
+    rc, cap = _run(capsys, calib, pose, tmp_path / "swapped.trc")
+    assert rc == 0, cap.err
+    assert "warning: camera cam_01 was left out of" in cap.err and "cam02_json holds that camera's files" in cap.err
+    assert "warning: camera cam_03" not in cap.err  # the correct cameras are not blamed
 
 
 # ------------------------------------------------------------------------------------------------
@@ -163,23 +183,70 @@ def test_camera_with_fewer_frames_is_aligned_and_warned(session, tmp_path, capsy
     assert np.abs(tab.p_world_m - session["p"][:, SKEL.indices(SKEL.trc_order)]).max() < 2e-4
 
 
-@pytest.mark.parametrize("case", ["missing_camera", "missing_folder", "malformed_json", "empty_json",
-                                  "not_openpose", "mm_calibration", "missing_calibration", "wrong_skeleton",
-                                  "absent_person", "unwritable_output"])
+def test_camera_without_detections_is_warned_and_the_others_used(session, tmp_path, capsys):
+    folders = _copy(session, tmp_path)
+    for f in folders[2].iterdir():  # the detector found nobody in camera 3
+        f.write_text(json.dumps({"version": 1.3, "people": []}))
+    rc, cap = _run(capsys, session["calib"], folders, tmp_path / "c.trc", "--csv", str(tmp_path / "c.csv"))
+    assert rc == 0, cap.err
+    assert "warning" in cap.err and "cam03_json holds no detected keypoint of person 0" in cap.err
+    assert "cam_03 100.0%" in cap.out  # excluded from every point
+    tab = read_keypoints_csv(tmp_path / "c.csv")
+    assert tab.valid.all() and np.abs(tab.p_world_m - session["p"][:, SKEL.indices(SKEL.trc_order)]).max() < 2e-4
+
+
+def test_set_up_mistakes_are_warned(session, tmp_path, capsys):
+    folders = session["folders"]
+    rc, cap = _run(capsys, session["calib"], [folders[1], folders[0], folders[2]], tmp_path / "o.trc",
+                   "--min-cameras", "3")
+    assert rc == 0, cap.err  # folders out of calibration order: written, but the user is told
+    assert "could be triangulated" in cap.err and "follow the calibration order: cam_01, cam_02, cam_03" in cap.err
+    rc, cap = _run(capsys, session["calib"], folders, tmp_path / "t.trc", "--likelihood-threshold", "0.95")
+    assert rc == 0 and "warning: no point could be triangulated: check --likelihood-threshold (0.95)" in cap.err
+    rc, cap = _run(capsys, session["calib"], folders, tmp_path / "ok.trc")
+    assert rc == 0 and "warning" not in cap.err
+
+
+def test_max_spread_gate_matches_the_distance_to_the_frame_median(session, tmp_path, capsys):
+    rc, cap = _run(capsys, session["calib"], session["folders"], tmp_path / "g.trc", "--max-spread-m", "0.5",
+                   "--csv", str(tmp_path / "g.csv"), "--interpolation", "none")
+    assert rc == 0, cap.err
+    truth = session["p"][:, SKEL.indices(SKEL.trc_order)]  # (T, M, 3)
+    d = np.linalg.norm(truth - np.median(truth, axis=1, keepdims=True), axis=-1)
+    assert 0.05 < (d > 0.5).mean() < 0.5 and np.abs(d - 0.5).min() > 1e-3  # a real, tie-free case
+    tab = read_keypoints_csv(tmp_path / "g.csv")
+    np.testing.assert_array_equal(tab.valid, d <= 0.5)
+    _, p_world, _ = read_trc_world(tmp_path / "g.trc", up="y")
+    assert np.isnan(p_world[d > 0.5]).all() and np.abs(p_world[d <= 0.5] - truth[d <= 0.5]).max() < 2e-4
+
+
+@pytest.mark.parametrize("case", ["missing_camera", "extra_folder", "missing_folder", "malformed_json", "empty_json",
+                                  "not_openpose", "duplicate_frame", "mm_calibration", "missing_calibration",
+                                  "wrong_skeleton", "unknown_skeleton", "absent_person", "negative_person",
+                                  "unwritable_output"])
 def test_bad_input_exit_2_with_clear_message(session, tmp_path, capsys, case):
     folders = _copy(session, tmp_path)
     calib = session["calib"]
     extra = []
     if case == "missing_camera":
         folders, expect = folders[:2], "holds 3 cameras"
+    elif case == "extra_folder":
+        folders, expect = folders + [folders[0]], "but 4 pose folders were given; give one --pose folder per camera"
+    elif case == "duplicate_frame":
+        shutil.copy(folders[1] / "cam02.0003.json", folders[1] / "cam02_again.3.json")
+        expect = "have the same frame number 3; keep one of them"
+    elif case == "unknown_skeleton":
+        extra, expect = ["--skeleton", "body25"], "unknown skeleton 'body25'; choose one of"
+    elif case == "negative_person":
+        extra, expect = ["--person", "-1"], "(--person) must be >= 0"
     elif case == "missing_folder":
         folders[2], expect = tmp_path / "nope_json", "pose folder not found"
     elif case == "malformed_json":
         (folders[0] / "cam01.0007.json").write_text('{"people": [{"pose_keypoints_2d": [1, 2,')
-        expect = "cam01.0007.json is not valid JSON"
+        expect = "cam01.0007.json is not valid JSON (line 1: Expecting value); re-export it"
     elif case == "empty_json":
         (folders[2] / "cam03.0002.json").write_text("")
-        expect = "cam03.0002.json is empty"
+        expect = "cam03.0002.json is empty; re-export it from the 2D pose estimation, or delete it"
     elif case == "not_openpose":
         (folders[2] / "cam03.0002.json").write_text('{"bodies": []}')
         expect = "cam03.0002.json has no 'people' list"
@@ -199,6 +266,7 @@ def test_bad_input_exit_2_with_clear_message(session, tmp_path, capsys, case):
     rc, cap = _run(capsys, calib, folders, tmp_path / "x.trc", *extra)
     assert rc == 2
     assert cap.err.startswith("error: ") and expect in cap.err, cap.err
+    assert len(cap.err.strip().splitlines()) == 1, cap.err  # one line, no warning noise, no traceback
     assert case == "unwritable_output" or not (tmp_path / "x.trc").exists()
 
 
@@ -253,6 +321,10 @@ def test_csv_round_trip(tmp_path):
     reproj = np.where(valid, rng.uniform(0, 9, size=(5, 3)), np.nan)
     table = KeypointTable(("Nose", "LHip", "RHip"), np.arange(5) + 1, (np.arange(5) + 1) / 30.0, p, valid, reproj)
     back = read_keypoints_csv(write_keypoints_csv(tmp_path / "k.csv", table))
+    ref = np.genfromtxt(tmp_path / "k.csv", delimiter=",", skip_header=1, names=True)  # NumPy's CSV reader
+    np.testing.assert_array_equal(ref["LHip_y_m"], p[:, 1, 1])
+    np.testing.assert_array_equal(ref["RHip_valid"], valid[:, 2])
+    np.testing.assert_array_equal(ref["Nose_reproj_px"], reproj[:, 0])
     assert back.names == table.names and back.valid.tolist() == valid.tolist()
     np.testing.assert_array_equal(back.p_world_m, p)
     np.testing.assert_array_equal(back.reproj_px, reproj)

@@ -92,6 +92,19 @@ def pose2sim_rule_np(P, uv, conf, min_conf, max_err, min_views):
     return best
 
 
+def noisy_scene(seed, n_views, spread_m, noise_px, n_points=N_POINTS):
+    """Random rig, points around (0, 0, 1) and their pinhole pixels plus Gaussian noise.
+
+    Returns ``(rng, parts, P, p (n, 3), uv (n, V, 2))``.
+    """
+    rng = np.random.default_rng(seed)
+    parts = random_rig_np(rng, n_views)
+    P = proj_matrices(parts)
+    p = rng.normal(size=(n_points, 3)) * spread_m + [0, 0, 1.0]
+    uv = pinhole_np(P, p) + rng.normal(scale=noise_px, size=(n_points, n_views, 2))
+    return rng, parts, P, p, uv
+
+
 def views_first(uv_kv):
     """``(..., K, V, 2)`` -> ``(..., V, K, 2)`` (the layout triangulate takes)."""
     return np.swapaxes(uv_kv, -3, -2)
@@ -117,15 +130,15 @@ def test_two_views_equal_cv2_triangulate_points():
         rel = np.linalg.norm(got - p_cv, axis=-1) / np.linalg.norm(p_cv, axis=-1)
         assert rel.max() < 1e-6, rel.max()
         assert np.abs(got - p).max() < 1e-9
+    # the float32 default path is within a few float32 roundings of OpenCV's float64 answer
+    res32 = triangulate(rig_of(parts), views_first(uv).astype(np.float32), np.ones((2, N_POINTS), np.float32))
+    rel32 = np.linalg.norm(np.asarray(res32.p_world_m, float) - p_cv, axis=-1) / np.linalg.norm(p_cv, axis=-1)
+    assert rel32.max() < 5e-6, rel32.max()
 
 
 def test_n_views_equal_numpy_svd_dlt_with_noise_and_weights():
-    rng = np.random.default_rng(2)
     V = 5
-    parts = random_rig_np(rng, V)
-    P = proj_matrices(parts)
-    p = rng.normal(size=(N_POINTS, 3)) * 0.4 + [0, 0, 1.0]
-    uv = pinhole_np(P, p) + rng.normal(scale=3.0, size=(N_POINTS, V, 2))
+    rng, parts, P, p, uv = noisy_scene(2, V, 0.4, 3.0)
     conf = rng.uniform(0.35, 1.0, size=(N_POINTS, V))
     ref = np.stack([dlt_svd_np(P, uv[k], conf[k]) for k in range(N_POINTS)])
     with jax.enable_x64(True):
@@ -164,6 +177,22 @@ def test_round_trip_random_rigs(seed, n_views, spread_deg, far):
     assert np.all(err32[valid] < (1e-3 if spread_deg >= 2.0 else 2e-2)), err32[valid].max()
     if spread_deg >= 2.0:
         assert valid.mean() == 1.0
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), k1=st.floats(-0.35, 0.1), k2=st.floats(-0.05, 0.1),
+       p12=st.tuples(st.floats(-2e-3, 2e-3), st.floats(-2e-3, 2e-3)))
+def test_round_trip_with_lens_distortion_through_opencv(seed, k1, k2, p12):
+    """cv2.projectPoints with distortion -> triangulate(undistort=True) recovers the points (float64)."""
+    rng = np.random.default_rng(seed)
+    dist = np.array([k1, k2, p12[0], p12[1], 0.0])
+    K, D, R, t = parts = random_rig_np(rng, 3, dist=dist)
+    p = rng.normal(size=(N_POINTS, 3)) * 0.3 + [0, 0, 1.0]
+    uv = np.stack([cv2.projectPoints(p, cv2.Rodrigues(R[v])[0], t[v], K[v], D[v])[0][:, 0] for v in range(3)])
+    with jax.enable_x64(True):
+        res = triangulate(rig_of(parts), uv, np.ones((3, N_POINTS)), TriangulationConfig(undistort=True))
+        assert np.asarray(res.valid).all()
+        assert np.abs(np.asarray(res.p_world_m) - p).max() < 1e-7
 
 
 def test_zero_baseline_is_flagged_not_garbage():
@@ -256,12 +285,8 @@ def test_masking_nan_and_too_few_views():
 
 
 def test_exclusion_drops_the_corrupted_view():
-    rng = np.random.default_rng(6)
     V = 4
-    parts = random_rig_np(rng, V)
-    P = proj_matrices(parts)
-    p = rng.normal(size=(N_POINTS, 3)) * 0.3 + [0, 0, 1.0]
-    uv = pinhole_np(P, p) + rng.normal(scale=0.5, size=(N_POINTS, V, 2))
+    _, parts, P, p, uv = noisy_scene(6, V, 0.3, 0.5)
     bad_view = np.arange(N_POINTS) % V
     uv[np.arange(N_POINTS), bad_view] += 120.0  # one corrupted view per point
     cfg = TriangulationConfig(min_confidence=0.3, max_reproj_px=5.0)
@@ -278,12 +303,8 @@ def test_exclusion_drops_the_corrupted_view():
 
 def test_exclusion_matches_pose2sim_rule_loop_reference():
     """Random corruption, low confidences and thresholds: same subsets and points as the loop rule."""
-    rng = np.random.default_rng(7)
     V, n = 4, 64
-    parts = random_rig_np(rng, V)
-    P = proj_matrices(parts)
-    p = rng.normal(size=(n, 3)) * 0.3 + [0, 0, 1.0]
-    uv = pinhole_np(P, p) + rng.normal(scale=2.0, size=(n, V, 2))
+    rng, parts, P, p, uv = noisy_scene(7, V, 0.3, 2.0, n_points=n)
     uv += (rng.uniform(size=(n, V, 1)) < 0.3) * rng.normal(scale=40.0, size=(n, V, 2))
     conf = rng.uniform(0.0, 1.0, size=(n, V))
     conf[rng.uniform(size=(n, V)) < 0.1] = 0.0
@@ -385,11 +406,16 @@ def test_panoptic_hd_cameras_2px_noise(shared_data):
         joints.append(np.where(j[:, 3:] > 0.1, j[:, :3] * 0.01, np.nan))  # cm -> m; low GT confidence -> drop
     p_gt = np.stack(joints)  # (T, 19, 3)
     rng = np.random.default_rng(9)
-    uv, depth = cameras.project(rig, jnp.asarray(np.nan_to_num(p_gt), jnp.float32))
-    uv = np.swapaxes(np.asarray(uv), -3, -2) + rng.normal(scale=2.0, size=(len(gt_files), len(PANOPTIC_CAMERAS), 19, 2))
+    # the ground truth through OpenCV's camera model (with the real lens distortion), then 2 px noise
+    K, D, R, t = (np.asarray(a, float) for a in (rig.K, rig.dist, rig.R_cam_world, rig.t_cam_world_m))
+    pts = np.nan_to_num(p_gt).reshape(-1, 3)
+    uv = np.stack([cv2.projectPoints(pts, cv2.Rodrigues(R[v])[0], t[v], K[v], D[v])[0][:, 0]
+                   for v in range(len(PANOPTIC_CAMERAS))], axis=0).reshape(len(PANOPTIC_CAMERAS), -1, 19, 2)
+    uv = np.swapaxes(uv, 0, 1) + rng.normal(scale=2.0, size=(len(gt_files), len(PANOPTIC_CAMERAS), 19, 2))
+    depth = np.einsum("vj,tkj->tvk", R[:, 2], np.nan_to_num(p_gt)) + t[None, :, 2, None]  # camera z
     w, h = np.asarray(rig.size_wh).T
     inside = ((uv[..., 0] >= 0) & (uv[..., 0] < w[:, None]) & (uv[..., 1] >= 0) & (uv[..., 1] < h[:, None])
-              & (np.swapaxes(np.asarray(depth), -2, -1) > 0))
+              & (depth > 0))
     conf = np.where(inside & np.isfinite(p_gt[:, None, :, 0]), 1.0, 0.0).astype(np.float32)
     res = triangulate(rig, uv.astype(np.float32), conf, TriangulationConfig(undistort=True, refine_steps=3))
     err_mm = 1000 * np.linalg.norm(np.asarray(res.p_world_m) - p_gt, axis=-1)

@@ -39,36 +39,103 @@ def register(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--interp-max-gap", type=int, default=10,
                    help="interpolate gaps of at most this many frames (default 10)")
     g.add_argument("--undistort", action="store_true", help="undistort the pixels before triangulating")
+    g.add_argument("--max-spread-m", type=float, default=float("inf"),
+                   help="drop points farther than this (m) from the frame's median point; 1.5 catches left/right "
+                        "swaps of a close stereo pair (default inf = off, as Pose2Sim)")
     g.add_argument("--refine-steps", type=int, default=0,
                    help="Gauss-Newton steps on the reprojection error with distortion (default 0 = Pose2Sim)")
     parser.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    import numpy as np
+def _check_args(args: argparse.Namespace) -> None:
+    from humar_jax.errors import ConfigError
 
-    from humar_jax import skeletons
-    from humar_jax.calib_io import read_calibration
-    from humar_jax.data import openpose_json
-    from humar_jax.data.trc import write_trc
-    from humar_jax.errors import ConfigError, InputFileError
-    from humar_jax.triangulation import TriangulationConfig, fill_gaps, triangulate
-
-    try:
-        skel = skeletons.get(args.skeleton)
-    except KeyError as exc:
-        raise ConfigError(str(exc.args[0])) from None
     if args.rate <= 0:
         raise ConfigError(f"--rate must be positive, got {args.rate}")
     if args.min_cameras < 2:
         raise ConfigError(f"--min-cameras must be >= 2, got {args.min_cameras}")
     if args.interp_max_gap < 0:
         raise ConfigError(f"--interp-max-gap must be >= 0, got {args.interp_max_gap}")
+    if args.refine_steps < 0:
+        raise ConfigError(f"--refine-steps must be >= 0, got {args.refine_steps}")
     if not args.likelihood_threshold >= 0:
         raise ConfigError(f"--likelihood-threshold must be >= 0, got {args.likelihood_threshold}")
     if not args.reproj_threshold > 0:
         raise ConfigError(f"--reproj-threshold must be positive, got {args.reproj_threshold}")
+    if not args.max_spread_m > 0:
+        raise ConfigError(f"--max-spread-m must be positive (or inf), got {args.max_spread_m}")
 
+
+def _triangulate_chunks(rig, uv, conf, config):
+    """``uv (T, V, M, 2)``, ``conf (T, V, M)`` -> NumPy ``(p (T, M, 3), valid, reproj (T, M), used (T, M, V))``,
+    ``CHUNK_FRAMES`` frames per call (the last chunk padded, so one compiled shape serves any length)."""
+    import numpy as np
+
+    from humar_jax.triangulation import triangulate
+
+    T = uv.shape[0]
+    parts = []
+    for start in range(0, T, CHUNK_FRAMES):
+        stop = min(start + CHUNK_FRAMES, T)
+        pad = CHUNK_FRAMES - (stop - start) if T > CHUNK_FRAMES else 0
+        u = np.pad(uv[start:stop], ((0, pad), (0, 0), (0, 0), (0, 0)), constant_values=np.nan)
+        c = np.pad(conf[start:stop], ((0, pad), (0, 0), (0, 0)))
+        res = triangulate(rig, u, c, config)
+        parts.append([np.asarray(a)[: stop - start] for a in (res.p_world_m, res.valid, res.reproj_px, res.views_used)])
+    p, valid, reproj, used = (np.concatenate(a) for a in zip(*parts))
+    return p.astype(float), valid, reproj.astype(float), used
+
+
+def _print_summary(args, rig, valid, reproj, used, p_out, interpolated) -> None:
+    import numpy as np
+
+    T, M = valid.shape
+    V = rig.num_views
+    n_pts = T * M
+    excluded = ((~used) & valid[..., None]).sum(axis=(0, 1))  # per camera, among triangulated points
+    print(f"triangulated {T} frames x {M} keypoints from {V} cameras ({', '.join(rig.names)})")
+    print(f"  triangulated: {100.0 * valid.sum() / n_pts:.1f}% of points; after {args.interpolation} "
+          f"interpolation of gaps <= {args.interp_max_gap} frames: "
+          f"{100.0 * np.isfinite(p_out).all(-1).sum() / n_pts:.1f}% ({int(interpolated.sum())} filled)")
+    if valid.any():
+        print(f"  mean reprojection error: {np.nanmean(reproj[valid]):.2f} px; views used per point: "
+              f"{used[valid].sum(-1).mean():.2f} of {V}")
+        print("  points each camera was excluded from (low confidence or reprojection error): "
+              + ", ".join(f"{n} {100.0 * e / valid.sum():.1f}%" for n, e in zip(rig.names, excluded)))
+    print(f"  wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
+
+
+def _quality_warnings(args, rig, valid, used) -> list[str]:
+    """Warnings for results that usually mean a set-up mistake (folder order, calibration, thresholds)."""
+    order = f"calibration order: {', '.join(rig.names)}"
+    if not valid.any():
+        return [f"no point could be triangulated: check --likelihood-threshold ({args.likelihood_threshold}), "
+                f"--reproj-threshold ({args.reproj_threshold}), and that the --pose folders follow the {order}"]
+    out = []
+    if valid.mean() < 0.5:
+        out.append(f"only {100.0 * valid.mean():.1f}% of the points could be triangulated: check that the --pose "
+                   f"folders follow the {order}, and the thresholds")
+    left_out = ((~used) & valid[..., None]).sum(axis=(0, 1)) / valid.sum()
+    for name, folder, frac in zip(rig.names, args.pose, left_out):
+        if frac > 0.5:
+            out.append(f"camera {name} was left out of {100.0 * frac:.0f}% of the triangulated points: check that "
+                       f"{folder} holds that camera's files ({order})")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from humar_jax import skeletons
+    from humar_jax.calib_io import read_calibration
+    from humar_jax.data import openpose_json
+    from humar_jax.data.trc import write_trc
+    from humar_jax.errors import ConfigError, InputFileError
+    from humar_jax.triangulation import TriangulationConfig, fill_gaps
+
+    try:
+        skel = skeletons.get(args.skeleton)
+    except KeyError as exc:
+        raise ConfigError(str(exc.args[0])) from None
+    _check_args(args)
     rig = read_calibration(args.calib, units=args.units)
     V = rig.num_views
     if len(args.pose) != V:
@@ -83,28 +150,11 @@ def run(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
 
-    kp = seq.keypoints  # (T, V, K, 3)
-    T = kp.shape[0]
-    sel = skel.indices(skel.trc_order)
-    uv = kp[:, :, sel, :2]
-    conf = kp[:, :, sel, 2]
+    kp = seq.keypoints[:, :, skel.indices(skel.trc_order)]  # (T, V, M, 3)
     config = TriangulationConfig(min_confidence=args.likelihood_threshold, max_reproj_px=args.reproj_threshold,
                                  min_views=args.min_cameras, refine_steps=args.refine_steps,
-                                 undistort=args.undistort)
-    parts = []
-    for start in range(0, T, CHUNK_FRAMES):
-        stop = min(start + CHUNK_FRAMES, T)
-        pad = CHUNK_FRAMES - (stop - start) if T > CHUNK_FRAMES else 0
-        u = np.pad(uv[start:stop], ((0, pad), (0, 0), (0, 0), (0, 0)), constant_values=np.nan)
-        c = np.pad(conf[start:stop], ((0, pad), (0, 0), (0, 0)))
-        res = triangulate(rig, u, c, config)
-        parts.append({k: np.asarray(getattr(res, k))[: stop - start]
-                      for k in ("p_world_m", "valid", "reproj_px", "views_used")})
-    p = np.concatenate([q["p_world_m"] for q in parts]).astype(float)
-    valid = np.concatenate([q["valid"] for q in parts])
-    reproj = np.concatenate([q["reproj_px"] for q in parts]).astype(float)
-    used = np.concatenate([q["views_used"] for q in parts])  # (T, M, V)
-
+                                 undistort=args.undistort, max_spread_m=args.max_spread_m)
+    p, valid, reproj, used = _triangulate_chunks(rig, kp[..., :2], kp[..., 2], config)
     p_out, interpolated = fill_gaps(p, args.interpolation, args.interp_max_gap)
     names = list(skel.trc_order)
     try:
@@ -119,18 +169,7 @@ def run(args: argparse.Namespace) -> int:
                 valid=valid, reproj_px=reproj))  # the per-frame triangulation, before interpolation
     except OSError as exc:
         raise InputFileError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
-
-    M = len(names)
-    n_pts = T * M
-    excluded = ((~used) & valid[..., None]).sum(axis=(0, 1))  # per camera, among triangulated points
-    print(f"triangulated {T} frames x {M} keypoints from {V} cameras ({', '.join(rig.names)})")
-    print(f"  triangulated: {100.0 * valid.sum() / n_pts:.1f}% of points; after {args.interpolation} "
-          f"interpolation of gaps <= {args.interp_max_gap} frames: {100.0 * np.isfinite(p_out).all(-1).sum() / n_pts:.1f}% "
-          f"({int(interpolated.sum())} filled)")
-    if valid.any():
-        print(f"  mean reprojection error: {np.nanmean(reproj[valid]):.2f} px; views used per point: "
-              f"{used[valid].sum(-1).mean():.2f} of {V}")
-        print("  points each camera was excluded from (low confidence or reprojection error): "
-              + ", ".join(f"{n} {100.0 * e / valid.sum():.1f}%" for n, e in zip(rig.names, excluded)))
-    print(f"  wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
+    _print_summary(args, rig, valid, reproj, used, p_out, interpolated)
+    for message in _quality_warnings(args, rig, valid, used):
+        print(f"warning: {message}", file=sys.stderr)
     return 0

@@ -25,6 +25,7 @@ import numpy as np
 from humar_jax.errors import InputFileError
 
 _NUMBER = re.compile(r"(\d+)")
+_FIX = "re-export it from the 2D pose estimation, or delete it (a frame without a file is missing for that camera only)"
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,7 @@ def frame_number(path: str | Path) -> int:
         stem = stem[: -len(".json")]
     nums = _NUMBER.findall(stem)
     if not nums:
-        raise InputFileError(f"{path}: cannot read a frame number from the file name (expected e.g. cam01.0042.json)")
+        raise InputFileError(f"{path}: cannot read a frame number from the file name; rename it like cam01.0042.json")
     return int(nums[-1])
 
 
@@ -60,16 +61,18 @@ def list_frames(folder: str | Path) -> list[tuple[int, Path]]:
     """``[(frame_number, path), ...]`` of the ``*.json`` files in ``folder``, sorted by frame number."""
     folder = Path(folder)
     if not folder.exists():
-        raise InputFileError(f"pose folder not found: {folder}")
+        raise InputFileError(f"pose folder not found: {folder}; check the --pose paths (one folder per camera)")
     if not folder.is_dir():
         raise InputFileError(f"{folder} is not a folder; give one folder of OpenPose JSON files per camera")
     files = [p for p in folder.iterdir() if p.is_file() and p.name.lower().endswith(".json")]
     if not files:
-        raise InputFileError(f"pose folder {folder} holds no .json files")
+        raise InputFileError(f"pose folder {folder} holds no .json files; give one folder of OpenPose JSON files "
+                             "per camera (e.g. pose-associated/cam01_json)")
     numbered = sorted(((frame_number(p), p) for p in files), key=lambda t: (t[0], t[1].name))
     for (a, pa), (b, pb) in zip(numbered, numbered[1:]):
         if a == b:
-            raise InputFileError(f"{folder}: files {pa.name} and {pb.name} have the same frame number {a}")
+            raise InputFileError(f"{folder}: files {pa.name} and {pb.name} have the same frame number {a}; keep "
+                                 "one of them (files of two runs mixed in one folder?)")
     return numbered
 
 
@@ -83,19 +86,20 @@ def read_frame(path: str | Path, person: int = 0, num_keypoints: int | None = No
     try:
         text = path.read_text()
     except OSError as exc:
-        raise InputFileError(f"cannot read pose file {path}: {exc.strerror or exc}") from None
+        raise InputFileError(f"cannot read pose file {path}: {exc.strerror or exc}; check its permissions") from None
     if not text.strip():
-        raise InputFileError(f"pose file {path} is empty")
+        raise InputFileError(f"pose file {path} is empty; {_FIX}")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputFileError(f"pose file {path} is not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        raise InputFileError(f"pose file {path} is not valid JSON (line {exc.lineno}: {exc.msg}); {_FIX}") from None
     if not isinstance(data, dict) or not isinstance(data.get("people"), list):
-        raise InputFileError(f"pose file {path} has no 'people' list (not an OpenPose JSON file)")
+        raise InputFileError(f"pose file {path} has no 'people' list (not an OpenPose JSON file); give folders of "
+                             'OpenPose-style JSON ({"people": [{"pose_keypoints_2d": [x, y, c, ...]}]})')
     people = data["people"]
     entry = people[person] if person < len(people) else None
     if entry is not None and not isinstance(entry, dict):
-        raise InputFileError(f"pose file {path}: person {person} is not a JSON object")
+        raise InputFileError(f"pose file {path}: person {person} is not a JSON object; {_FIX}")
     # Pose2Sim's person association writes {} (or an empty list) for a person it lost in a frame.
     if entry is None or not entry.get("pose_keypoints_2d"):
         if num_keypoints is None:
@@ -107,11 +111,12 @@ def read_frame(path: str | Path, person: int = 0, num_keypoints: int | None = No
     try:
         arr = np.asarray(flat, dtype=float)
     except (TypeError, ValueError):
-        raise InputFileError(f"pose file {path}: person {person} 'pose_keypoints_2d' is not a list of numbers") from None
+        raise InputFileError(
+            f"pose file {path}: person {person} 'pose_keypoints_2d' is not a list of numbers; {_FIX}") from None
     if arr.ndim != 1 or arr.size == 0 or arr.size % 3:
         raise InputFileError(
             f"pose file {path}: person {person} 'pose_keypoints_2d' must hold x, y, confidence triplets, "
-            f"got {arr.size} values")
+            f"got {arr.size} values; {_FIX}")
     arr = arr.reshape(-1, 3)
     if num_keypoints is not None and arr.shape[0] != num_keypoints:
         raise InputFileError(
@@ -159,7 +164,7 @@ def read_cameras(folders, person: int = 0, num_keypoints: int | None = None, _si
     if not folders:
         raise InputFileError("no pose folder given")
     if person < 0:
-        raise InputFileError(f"person index must be >= 0, got {person}")
+        raise InputFileError(f"the person index (--person) must be >= 0, got {person}")
     listed = [list_frames(f) for f in folders]
     if num_keypoints is None:
         for files in listed:
@@ -185,6 +190,11 @@ def read_cameras(folders, person: int = 0, num_keypoints: int | None = None, _si
             warnings.warn(
                 f"camera folder {folders[v]} has no file for {len(gone)} of {len(numbers)} frames "
                 f"({_ranges(gone)}); those frames are missing (NaN) for this camera", stacklevel=2)
+    for v, folder in enumerate(folders):
+        if not (kp[:, v, :, 2] > 0).any() and (kp[..., 2] > 0).any():
+            warnings.warn(
+                f"camera folder {folder} holds no detected keypoint of person {person} in any frame; this camera "
+                "adds nothing (check --person, and that each folder is one camera's)", stacklevel=2)
     if not (kp[..., 2] > 0).any():
         raise InputFileError(f"no file in {', '.join(map(str, folders))} holds a detected keypoint of person "
                              f"{person}; check --person and the folders")

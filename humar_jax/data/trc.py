@@ -3,8 +3,10 @@
 A TRC is tab separated: a 3-line header (``PathFileType``; the names of the header values; the
 values: ``DataRate CameraRate NumFrames NumMarkers Units OrigDataRate OrigDataStartFrame
 OrigNumFrames``), then a line of marker names (each followed by two empty cells), a line of
-``X1 Y1 Z1 ...`` labels, and one row per frame: ``Frame# Time x y z ...``. Missing values are empty
-cells (OpenSim) or ``nan`` (Pose2Sim); both read as NaN.
+``X1 Y1 Z1 ...`` labels, and one row per frame: ``Frame# Time x y z ...``. Missing values are read
+from ``nan``/``NaN`` cells (what OpenSim and Pose2Sim write) or empty cells (older tools); they are
+written as ``nan``, like OpenSim's own ``TRCFileAdapter``: OpenSim 4's table reader refuses a row
+that ends in empty cells.
 
 Axis conventions. The library's world frame is **Z up**. OpenSim, Pose2Sim and OpenCap write **Y
 up**; Pose2Sim's files satisfy ``TRC (x, y, z) = world (y, z, x)``. The map between them is the
@@ -200,10 +202,12 @@ def write_trc(
 
     Args:
         up: axis convention of the file: ``"y"`` (default; OpenSim and Pose2Sim) or ``"z"``.
-        units: ``"m"`` or ``"mm"``.
+        units: ``"m"``, ``"mm"`` or ``"cm"``.
         start_frame: number of the first frame in the ``Frame#`` column; the ``Time`` column is
             ``frame / rate_hz``, as Pose2Sim writes it (frame 1 at ``1/rate``).
-    NaN values are written as empty cells, which OpenSim reads as missing markers.
+    NaN values are written as ``nan``, which OpenSim (``TimeSeriesTableVec3``, ``MarkerData``, the IK
+    tool) reads as a missing marker; empty cells would not do: OpenSim 4 rejects a row that ends in
+    empty cells (a missing last marker).
     """
     path = Path(path)
     p = np.asarray(p_world_m, dtype=float)
@@ -211,6 +215,8 @@ def write_trc(
         raise ValueError(f"p_world_m must be (frames, {len(names)}, 3), got {p.shape}")
     if rate_hz <= 0:
         raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+    if up not in ("y", "z") or units not in _UNIT_SCALE_TO_M:
+        raise ValueError(f"up must be 'y' or 'z' and units one of {', '.join(_UNIT_SCALE_TO_M)}; got {up!r}, {units!r}")
     xyz = yup_from_world(p) if up == "y" else p
     xyz = xyz / _UNIT_SCALE_TO_M[units]
     n_frames, n_markers = p.shape[:2]
@@ -223,7 +229,7 @@ def write_trc(
     ]
     for f in range(n_frames):
         cells = [str(start_frame + f), repr(float((start_frame + f) / rate_hz))]
-        cells += ["" if not np.isfinite(v) else repr(float(v)) for v in xyz[f].ravel()]
+        cells += ["nan" if not np.isfinite(v) else repr(float(v)) for v in xyz[f].ravel()]
         out.append("\t".join(cells))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(out) + "\n")
