@@ -16,15 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from _bench import machine_info
 from humar_jax import augmenter as A
 from humar_jax.augmenter_weights import default_weights_dir, onnx_path
 from humar_jax.data.trc import read_trc_world, yup_from_world
@@ -50,16 +48,6 @@ def _median_s(fn, reps: int, warmup: int = 5) -> float:
 
 
 _LAST_MIN = float("nan")
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:
@@ -146,10 +134,8 @@ def main() -> None:
                        "max_mm": float(d.max()), "lower_median_mm": float(np.median(d[:, :35])),
                        "upper_median_mm": float(np.median(d[:, 35:]))}
 
-    machine = {"cpu": _cpu(), "cores_visible": os.cpu_count(), "jax": jax.__version__, "backend": jax.default_backend(),
-               "onnxruntime": ort.__version__, "python": platform.python_version(),
-               "note": "shared 2-core machine (other jobs may run); medians"}
-    print(f"machine: {machine['cpu']}, {machine['cores_visible']} cores, jax {machine['jax']}, onnxruntime {machine['onnxruntime']}")
+    machine = {**machine_info("shared 2-core machine (other jobs may run); medians"), "onnxruntime": ort.__version__}
+    print(f"machine: {machine['cpu']}, {machine['cores']} cores, jax {machine['jax']}, onnxruntime {machine['onnxruntime']}")
     print(f"{'implementation':24s} {'api':24s} {'streams':>7s} {'T':>3s} {'ms/call':>9s} {'(min)':>9s} {'ms/frame/stream':>16s}")
     for r in rows:
         print(f"{r['impl']:24s} {r['api']:24s} {r['streams']:7d} {r['frames_per_call']:3d} {r['ms_per_call']:9.3f} "

@@ -13,15 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from _bench import machine_info, time_call
 from humar_jax import cameras
 from humar_jax.triangulation import TriangulationConfig, triangulate
 
@@ -45,30 +42,6 @@ def make_inputs(rig, frames: int, rng):
     uv[:, 0, ::7] += 60.0  # some outliers, so exclusion has work to do
     conf = rng.uniform(0.4, 1.0, size=uv.shape[:-1])
     return jnp.asarray(uv, jnp.float32), jnp.asarray(conf, jnp.float32)
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def time_call(fn, min_repeats: int, min_seconds: float) -> list[float]:
-    jax.block_until_ready(fn())  # compile + warm
-    jax.block_until_ready(fn())
-    times = []
-    t_end = time.perf_counter() + min_seconds
-    while len(times) < min_repeats or time.perf_counter() < t_end:
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn())
-        times.append(time.perf_counter() - t0)
-        if len(times) >= 2000:
-            break
-    return times
 
 
 def main() -> None:
@@ -97,12 +70,7 @@ def main() -> None:
                     print(f"V={n_views} frames={frames:5d} excl={'on ' if exclusion else 'off'} GN={refine}  "
                           f"call {row['median_call_ms']:9.3f} ms  per frame {row['median_per_frame_ms']:8.4f} ms  "
                           f"(n={len(times)})", flush=True)
-    machine = dict(platform=platform.platform(), processor=platform.processor() or platform.machine(),
-                   cpu_model=cpu_model(),
-                   python=platform.python_version(), cpu_count=os.cpu_count(),
-                   affinity_cpus=len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-                   jax=jax.__version__, backend=jax.default_backend(), device=str(jax.devices()[0]),
-                   note="CPU shared with other processes while measuring: medians of many repeats")
+    machine = machine_info("CPU shared with other processes while measuring: medians of many repeats")
     result = dict(benchmark="triangulation", keypoints=K_POINTS, dtype="float32", paper_reference_ms=PAPER_MS,
                   paper_reference_what="triangulation + LSTM marker augmentation per frame", machine=machine,
                   rows=rows)
@@ -113,7 +81,7 @@ def main() -> None:
     for r in rows:
         print(f"| {r['views']} | {r['frames']} | {'on' if r['exclusion'] else 'off'} | {r['refine_steps']} | "
               f"{r['median_call_ms']:.3f} | {r['median_per_frame_ms']:.4f} |")
-    print(f"\nwrote {args.out}; machine: {machine['platform']}, {machine['cpu_count']} CPUs, jax {machine['jax']}")
+    print(f"\nwrote {args.out}; machine: {machine['platform']}, {machine['cores']} CPUs, jax {machine['jax']}")
 
 
 if __name__ == "__main__":
