@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -36,27 +34,10 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "opencap_walk"
 
 
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def machine() -> dict:
-    import jax
+    from _bench import machine_info  # experiments/_bench.py (this folder is on sys.path)
 
-    return {
-        "cpu": _cpu_name(),
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "jax_backend": jax.default_backend(),
-        "note": "CPU shared with up to 7 teammates during the run; medians of repeats",
-    }
+    return machine_info("CPU shared with up to 7 teammates during the run; medians of repeats")
 
 
 def _setup_xml(model_path: Path, trc_path: Path, out_mot: Path, weights: dict[str, float],
@@ -162,6 +143,9 @@ def ours_on_trc(trc_path: Path, height_m: float, mass_kg: float, static, repeats
         static = None
     else:
         model = build_model(p, trc.names, height_m, mass_kg, static)
+    from humar_jax.body.scaling import rescale_to_trial
+
+    model, _ = rescale_to_trial(model, p, trc.names)  # as `humar ik` does by default
     targets, _ = map_markers(p, trc.names)
     tgt = jnp.asarray(targets, jnp.float32)
     w = jnp.asarray(ik.opencap_marker_weights())
@@ -188,7 +172,8 @@ def ours_on_trc(trc_path: Path, height_m: float, mass_kg: float, static, repeats
     return {
         "frames": int(n),
         "calibration": (f"--static auto ({label})" if label else
-                        f"static frames {static[0]}:{static[1]}" if static else f"height {height_m} m, mass {mass_kg} kg"),
+                        f"static frames {static[0]}:{static[1]}" if static else f"height {height_m} m, mass {mass_kg} kg")
+        + ", segments rescaled to the trial",
         "auto_calibration_s": auto_s if label else None,
         "ms_per_frame_scan": 1e3 * med / n,
         "ms_per_frame_scan_min": 1e3 * best / n,
@@ -234,7 +219,6 @@ def batched_throughput(streams_list, n_frames: int, repeats: int) -> list[dict]:
 def round_trip(noise_mm_list, seeds, n_frames: int) -> list[dict]:
     """Random smooth motions within the limits -> FK markers (+ isotropic noise, given as 3D RMS)
     -> IK (initial_pose on frame 0, then warm-started): joint-angle RMSE vs the truth."""
-    import jax
     import jax.numpy as jnp
 
     sys.path.insert(0, str(REPO / "tests"))
@@ -326,10 +310,10 @@ def main(argv=None) -> int:
         o = result["opensim"]
         print(f"OpenSim {o['version']} IK: {o['ms_per_frame_solver_track']:.2f} ms/frame (solver.track), "
               f"{o['ms_per_frame_tool_run']:.2f} ms/frame (tool.run incl. I/O); marker RMS median {o['marker_rms_mm_median']:.1f} mm")
-    print(f"{'ours':40s} {'ms/frame scan':>14s} {'py loop':>8s} {'RMS med':>8s} {'speed-up':>9s}")
+    print(f"{'ours':62s} {'ms/frame scan':>14s} {'py loop':>8s} {'RMS med':>8s} {'speed-up':>9s}")
     for r in ours:
         sp = result["opensim"]["ms_per_frame_solver_track"] / r["ms_per_frame_scan"] if "opensim" in result else float("nan")
-        print(f"{r['calibration']:40s} {r['ms_per_frame_scan']:14.3f} {r['ms_per_frame_python_loop']:8.3f} "
+        print(f"{r['calibration']:62s} {r['ms_per_frame_scan']:14.3f} {r['ms_per_frame_python_loop']:8.3f} "
               f"{r['marker_rms_mm_median']:8.1f} {sp:8.1f}x")
         r["speedup_vs_opensim_track"] = sp
     print("batched (vmap over streams):")

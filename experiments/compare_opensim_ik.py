@@ -12,6 +12,10 @@ Datasets (read-only, ``../shared/data``):
   the one with the lowest IK marker RMS kept; see :func:`humar_jax.ik_run.auto_calibrate`).
 * ``pose2sim``: Pose2Sim demo ``*_LSTM.trc`` of the balancing trial vs Pose2Sim's OpenSim
   reference ``*_LSTM.mot``; our model calibrated on the static trial's ``*_LSTM.trc``.
+* ``pose2sim_auto``: the same, our model from ``--static auto`` on the balancing trial.
+
+Every model is then rescaled to the trial's median marker distances, as ``humar ik`` does
+(:func:`humar_jax.body.scaling.rescale_to_trial`); ``--no-rescale`` turns that off.
 
 Writes ``results/ik_vs_opensim_<dataset>.json`` and ``.png``. Different models, so offsets are
 expected: OpenSim's pelvis/femur/tibia frames are placed by its scaled generic model, ours by
@@ -144,14 +148,14 @@ def datasets(walk_static: str | None):
     yield "pose2sim_auto", dict(trc=trc, mot=mot, height=1.72, mass=70.0, static="auto", static_trc=None)
 
 
-def run_dataset(spec: dict):
+def run_dataset(spec: dict, rescale: bool = True):
     from humar_jax.data.trc import read_trc_world
     from humar_jax.ik_run import auto_calibrate, build_model, parse_frame_range, run_ik
 
     trc, p, _ = read_trc_world(spec["trc"])
     model = None
     if spec["static"] == "auto":
-        model, label = auto_calibrate(p, trc.names, trc.time_s, spec["height"], spec["mass"])
+        model, label = auto_calibrate(p, trc.names, trc.time_s, spec["height"], spec["mass"], rescale=rescale)
         spec["static"] = None
         spec["auto_label"] = label
     if spec["static_trc"] is not None:
@@ -159,7 +163,7 @@ def run_dataset(spec: dict):
         model = build_model(ps, st.names, spec["height"], spec["mass"], (0, st.num_frames))
     static = parse_frame_range(spec["static"], trc.num_frames) if spec["static"] else None
     return run_ik(p, trc.names, trc.time_s, height_m=spec["height"], mass_kg=spec["mass"],
-                  static=static, model=model)
+                  static=static, model=model, rescale=rescale)
 
 
 def main(argv=None) -> int:
@@ -167,6 +171,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", choices=("opencap_walk", "opencap_walk_auto", "pose2sim", "pose2sim_auto"), default=None)
     ap.add_argument("--walk-static", default=None, help="frame range A:B of walk.trc to calibrate on")
     ap.add_argument("--out-dir", default=str(REPO / "results"))
+    ap.add_argument("--no-rescale", action="store_true", help="keep the calibrated segment lengths")
     args = ap.parse_args(argv)
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -177,7 +182,7 @@ def main(argv=None) -> int:
         if spec["trc"] is None or not Path(spec["trc"]).exists() or not Path(spec["mot"]).exists():
             print(f"{name}: data not found, skipped")
             continue
-        run = run_dataset(spec)
+        run = run_dataset(spec, rescale=not args.no_rescale)
         table, ours, ref = compare_run(run, Path(spec["mot"]))
         rms_mm = run.residual_rms_m * 1e3
         print(f"\n{name}: {len(run.time_s)} frames, marker RMS median {np.nanmedian(rms_mm):.1f} mm")
@@ -199,6 +204,7 @@ def main(argv=None) -> int:
             "marker_rms_mm": {"median": float(np.nanmedian(rms_mm)), "mean": float(np.nanmean(rms_mm)),
                               "p95": float(np.nanpercentile(rms_mm, 95))},
             "converged_fraction": float(np.mean(run.converged)),
+            "segment_scale_factors": run.scale_factors,
             "acceptance_r": ACCEPT,
             "dofs": table,
         }

@@ -34,7 +34,9 @@ class IKRun:
     Attributes:
         time_s: ``(T,)``; root: ``(T, 6)`` pelvis coordinates (m, OpenSim Y-up ground; rad);
         q_rad: ``(T, 22)``; residual_rms_m: ``(T,)``; marker_error_m: ``(T, M)`` (MARKER_NAMES);
-        converged: ``(T,)``; model: the BodyModel used; markers_used: names found in the TRC.
+        converged: ``(T,)``; model: the BodyModel used; markers_used: names found in the TRC;
+        scale_factors: per marker-defined length, the factor :func:`~humar_jax.body.scaling.
+        rescale_to_trial` applied (``None`` when ``rescale=False``).
     """
 
     time_s: np.ndarray
@@ -45,6 +47,7 @@ class IKRun:
     converged: np.ndarray
     model: object
     markers_used: tuple[str, ...]
+    scale_factors: dict | None = None
 
 
 def _lookup(names: tuple[str, ...]) -> dict[str, int]:
@@ -80,16 +83,19 @@ def map_keypoints(p_world_m: np.ndarray, names) -> np.ndarray:
     return out
 
 
-def parse_frame_range(text: str, n_frames: int) -> tuple[int, int]:
-    """``"A:B"`` (0-based, end exclusive; ``":B"``, ``"A:"`` allowed) -> ``(A, B)`` checked against ``n_frames``."""
+def parse_frame_range(text: str, n_frames: int, option: str = "--static") -> tuple[int, int]:
+    """``"A:B"`` (0-based, end exclusive; ``":B"``, ``"A:"`` allowed) -> ``(A, B)`` checked against
+    ``n_frames``; errors name the command-line ``option``."""
     try:
         a, b = text.split(":")
         start = int(a) if a.strip() else 0
         stop = int(b) if b.strip() else n_frames
     except ValueError:
-        raise ConfigError(f"--static must look like START:STOP (frames, e.g. 0:10), got {text!r}") from None
+        raise ConfigError(f"{option} must look like START:STOP (frames, e.g. 0:10), got {text!r}") from None
+    if start >= stop:
+        raise ConfigError(f"{option} {text} is empty: START must be below STOP (0-based, stop exclusive)")
     if not 0 <= start < stop <= n_frames:
-        raise ConfigError(f"--static {text} is outside the file's {n_frames} frames (0-based, stop exclusive)")
+        raise ConfigError(f"{option} {text} is outside the file's {n_frames} frames (0-based, stop exclusive)")
     return start, stop
 
 
@@ -106,10 +112,11 @@ def build_model(markers_world_m, names, height_m: float, mass_kg: float, static:
 
 
 def auto_calibrate(p_world_m, names, time_s, height_m, mass_kg, windows: int = 8,
-                   window_frames: int = 10, config=None):
+                   window_frames: int = 10, config=None, rescale: bool = True):
     """Subject model for a trial without a static pose: calibrate on ``windows`` evenly spaced
     ``window_frames``-frame windows of the trial itself and keep the model whose IK over the whole
-    trial has the lowest median marker RMS (the height/mass template competes too).
+    trial has the lowest median marker RMS (the height/mass template competes too). With
+    ``rescale`` (as :func:`run_ik`), each candidate is scored after rescaling to the trial.
 
     Returns ``(model, label)`` where ``label`` says which candidate won.
     """
@@ -128,10 +135,28 @@ def auto_calibrate(p_world_m, names, time_s, height_m, mass_kg, windows: int = 8
             continue  # a required marker is missing in this window
     best = None
     for model, label in candidates:
-        rms = np.nanmedian(run_ik(p_world_m, names, time_s, config=config, model=model).residual_rms_m)
+        rms = np.nanmedian(run_ik(p_world_m, names, time_s, config=config, model=model,
+                                  rescale=rescale).residual_rms_m)
         if best is None or rms < best[0]:
             best = (rms, model, label)
     return best[1], best[2]
+
+
+def _check_size(model, p_world_m: np.ndarray, names) -> None:
+    """Refuse a trial whose marker distances are far from the model's (a millimetre file read as
+    metres, the wrong subject or height): the median segment scale factor must be in 0.5-2."""
+    from humar_jax.body.scaling import segment_scale_factors
+
+    factors = segment_scale_factors(model, p_world_m, names)
+    if not factors:
+        return
+    k = float(np.median(list(factors.values())))
+    if not 0.5 < k < 2.0:
+        raise InputFileError(
+            f"the trial's markers are {k:.3g} x the size of the subject model (median over "
+            f"{len(factors)} segment lengths): is the TRC's Units field right (millimetres written as "
+            "'m'?) and is --height the subject's stature in metres?"
+        )
 
 
 def run_ik(
@@ -145,6 +170,7 @@ def run_ik(
     weights: np.ndarray | None = None,
     model=None,
     progress: bool = False,
+    rescale: bool = True,
 ) -> IKRun:
     """Inverse kinematics of a whole recording.
 
@@ -156,6 +182,8 @@ def run_ik(
         config: :class:`humar_jax.ik.IKConfig` (default ``default_config()``).
         weights: ``(M,)`` marker weights (default OpenCap's).
         model: a ready BodyModel (skips calibration).
+        rescale: scale the model's segments to this trial's median marker distances first
+            (:func:`humar_jax.body.scaling.rescale_to_trial`; a no-op when they already agree).
     """
     from humar_jax import ik
 
@@ -174,6 +202,12 @@ def run_ik(
     w = ik.opencap_marker_weights() if weights is None else np.asarray(weights, np.float32)
     if model is None:
         model = build_model(p, names, height_m, mass_kg, static)
+    _check_size(model, p, names)
+    factors = None
+    if rescale:
+        from humar_jax.body.scaling import rescale_to_trial
+
+        model, factors = rescale_to_trial(model, p, names)
     keypoints = map_keypoints(p, names) if config.keypoint_weight > 0 else None
 
     valid_frames = np.where(np.isfinite(targets).all(-1).sum(-1) >= MIN_MARKERS)[0]
@@ -221,6 +255,7 @@ def run_ik(
         converged=np.concatenate(out["conv"]),
         model=model,
         markers_used=found,
+        scale_factors=factors,
     )
 
 

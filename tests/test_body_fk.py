@@ -231,3 +231,18 @@ def test_body_plot_cli(tmp_path):
     assert np.std(img[..., :3]) > 0.05  # something was drawn
     assert main(["body", "plot", "--out", str(out), "--q", "knee_flex=40"]) == 2  # unknown name
     assert main(["body", "plot", "--out", str(out), "--view", "sideways"]) == 2
+    # a static TRC: truncated, in millimetres under a 'm' header, a window outside it
+    from humar_jax.body.fk import forward_kinematics_jit, standing_root
+    from humar_jax.body.model import MARKER_NAMES, default_model
+    from humar_jax.data.trc import write_trc
+
+    mdl = default_model()
+    p = np.asarray(forward_kinematics_jit(mdl, standing_root(mdl), jnp.zeros(22)).markers_world_m)[None].repeat(4, 0)
+    good = write_trc(tmp_path / "st.trc", MARKER_NAMES, p, rate_hz=30.0, up="z")
+    lines = good.read_text().splitlines()
+    (tmp_path / "cut.trc").write_text("\n".join(lines[:-2]) + "\n")
+    mm = write_trc(tmp_path / "mm.trc", MARKER_NAMES, p * 1000.0, rate_hz=30.0, up="z")
+    for extra in (["--static", str(tmp_path / "cut.trc")], ["--static", str(mm)],
+                  ["--static", str(good), "--frames", "0:9"], ["--static", str(good), "--frames", "3:1"]):
+        assert main(["body", "plot", "--out", str(tmp_path / "bad.png"), *extra]) == 2, extra
+    assert not (tmp_path / "bad.png").exists()

@@ -192,6 +192,21 @@ def test_nan_markers_are_ignored(model, truth):
     assert angle_rmse_deg(x[:30], x_true[:30]) <= 2.0
 
 
+def test_ik_of_mirrored_motion_gives_mirrored_angles(model, truth):
+    """IK on the sagittal mirror of the markers returns the other side's angles (one sign
+    convention on both sides), checked against the mirrored truth."""
+    from humar_jax.body import topology as topo
+    from humar_jax.body.dofs import MIRROR_PERMUTATION, dof_index
+
+    x_true, markers = truth
+    mirrored = markers[:, topo.MARKER_MIRROR] * np.array([-1.0, 1.0, 1.0])  # world X = subject's right
+    _, res = _solve(model, mirrored)
+    q_want = x_true[:, 6:][:, MIRROR_PERMUTATION]
+    q_want[:, dof_index("lumbar_rotation")] *= -1
+    root_want = x_true[:, :6] * np.array([1, 1, -1, 1, -1, -1])
+    assert angle_rmse_deg(np.concatenate([root_want, q_want], 1), np.asarray(res.x)) <= 0.5
+
+
 def test_streams_equal_sequences(model, truth):
     x_true, markers = truth
     w = jnp.asarray(ik.opencap_marker_weights())
@@ -236,3 +251,29 @@ def test_cli_bad_trc(tmp_path, capsys):
     assert cli.main(["ik", "--trc", str(nomk), "--out", str(out), "--up", "z",
                      "--static", "5:9"]) == 2
     assert "--static" in capsys.readouterr().err
+
+
+def test_cli_bad_units_truncation_and_windows(tmp_path, capsys, truth):
+    """Millimetre coordinates under a 'm' header, a truncated file, empty / out-of-range static
+    windows and a static window without knee markers: each a clear message, exit 2, no output."""
+    _, markers = truth
+    out = tmp_path / "x.mot"
+    mm = write_trc(tmp_path / "mm.trc", MARKER_NAMES, markers * 1000.0, rate_hz=60.0, up="z")  # says m
+    assert cli.main(["ik", "--trc", str(mm), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "x the size of the subject model" in err and "Units" in err
+    good = write_trc(tmp_path / "good.trc", MARKER_NAMES, markers, rate_hz=60.0, up="z")
+    lines = good.read_text().splitlines()
+    cut = tmp_path / "cut.trc"
+    cut.write_text("\n".join(lines[: len(lines) - 3]) + "\n")
+    assert cli.main(["ik", "--trc", str(cut), "--out", str(out), "--quiet"]) == 2
+    assert "truncated" in capsys.readouterr().err
+    for window, msg in (("5:2", "is empty"), (f"0:{T + 5}", "outside the file"), ("a:b", "START:STOP")):
+        assert cli.main(["ik", "--trc", str(good), "--out", str(out), "--static", window, "--quiet"]) == 2
+        assert msg in capsys.readouterr().err, window
+    keep = [k for k, n in enumerate(MARKER_NAMES) if "knee" not in n]
+    noknee = write_trc(tmp_path / "noknee.trc", [MARKER_NAMES[k] for k in keep], markers[:, keep],
+                       rate_hz=60.0, up="z")
+    assert cli.main(["ik", "--trc", str(good), "--static-trc", str(noknee), "--out", str(out), "--quiet"]) == 2
+    assert "r_knee_study" in capsys.readouterr().err
+    assert not out.exists()

@@ -3,8 +3,8 @@
 * The root convention (docs/conventions.md) checked against OpenSim itself: pelvis coordinates set
   on the scaled LaiArnold model, the pelvis body's transform read back in ground.
 * OpenCap's walk (augmented markers) vs OpenCap's OpenSim IK ``walk.mot``.
-* Pose2Sim's demo balancing trial (LSTM markers), our model calibrated on its static trial, vs
-  Pose2Sim's OpenSim reference ``.mot``.
+* Pose2Sim's demo balancing trial (LSTM markers), our model calibrated on its static trial and
+  rescaled to the balancing trial, vs Pose2Sim's OpenSim reference ``.mot``.
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def test_opencap_walk_vs_opensim(walk):
     _, _, mot_path, run = walk
     assert len(run.markers_used) == 43
     assert np.all(np.isfinite(run.q_rad))
-    assert np.nanmedian(run.residual_rms_m) < 0.045  # OpenSim's own fit of these markers: ~23 mm
+    assert np.nanmedian(run.residual_rms_m) < 0.030  # measured 24.2 mm; OpenSim (its scaled model): 22.8 mm
     r = correlations(run, mot_path)
     for name, value in r.items():
         assert value >= next(g for k, g in GATE.items() if name.startswith(k)), (name, value, r)
@@ -108,13 +108,10 @@ def test_pose2sim_demo_vs_opensim(shared_data):
     st, ps, _ = read_trc_world(statics[0])
     model = build_model(ps, st.names, 1.72, 70.0, (0, st.num_frames))
     trc, p, _ = read_trc_world(trcs[0])
-    run = run_ik(p, trc.names, trc.time_s, model=model)
+    run = run_ik(p, trc.names, trc.time_s, model=model)  # segments rescaled to the trial (default)
     assert np.all(np.isfinite(run.q_rad))
+    # OpenSim with Pose2Sim's scaled model fits these markers at 25.3 mm (bench, same weights)
+    assert np.nanmedian(run.residual_rms_m) < 0.025
     r = correlations(run, mots[0])
-    # Known shortfall, documented in docs/ik.md: left hip flexion correlates at r = 0.94 (< 0.95).
-    # Pose2Sim's OpenSim model keeps its lumbar spine almost still (six coupled levels), so its
-    # pelvis absorbs the trunk lean our 2-DoF lumbar joint takes; the hip angle inherits that.
-    gate = dict(GATE, hip_flexion_l=0.93)
     for name, value in r.items():
-        g = gate.get(name) or next(g for k, g in GATE.items() if name.startswith(k))
-        assert value >= g, (name, value, r)
+        assert value >= next(g for k, g in GATE.items() if name.startswith(k)), (name, value, r)

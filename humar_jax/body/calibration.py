@@ -130,7 +130,8 @@ def _check_scale(d: dict[str, np.ndarray], height_m: float) -> None:
         if not 0.5 < ratio < 1.6:
             raise CalibrationError(
                 f"the static markers' shank ({s}) is {ratio:.2f} x the de Leva shank of a {height_m:.2f} m "
-                "subject: are the markers in metres (read TRCs with read_trc_world) and the height right?"
+                "subject: are the markers in metres (check the TRC's Units field: millimetres written as 'm'?) "
+                "and is the height the subject's stature in metres?"
             )
 
 

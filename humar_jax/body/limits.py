@@ -40,8 +40,11 @@ LIMITS_DEG: dict[str, tuple[float, float, str]] = {
     "hip_rotation": (-45.0, 45.0, "AAOS hip internal 45 / external 45"),
     "knee_flexion": (-10.0, 140.0, "AAOS knee flexion 135 (Soucie 2011 up to ~140); 10 deg "
                      "hyperextension as OpenSim gait2392"),
-    "ankle_dorsiflexion": (-50.0, 30.0, "AAOS plantarflexion 50 / dorsiflexion 20, upper 30 as "
-                           "OpenSim gait2392 (dorsiflexion with the knee flexed)"),
+    "ankle_dorsiflexion": (-50.0, 50.0, "AAOS plantarflexion 50; upper 50 as OpenSim "
+                           "LaiArnoldModified2017 (OpenCap's model, ankle_angle +/-50 deg, clamped): our "
+                           "zero is the ISB foot frame (calc-toe line), which reads 4-13 deg more "
+                           "dorsiflexed than OpenSim's neutral foot, and loaded dorsiflexion (lunge, "
+                           "late stance) passes AAOS' active 20 deg"),
 }
 
 

@@ -51,13 +51,9 @@ def parse_pose(text: str) -> dict[str, float]:
 
 
 def _frames(text: str, n: int) -> slice:
-    try:
-        a, b = (int(s) for s in text.split(":"))
-    except ValueError:
-        raise HumarError(f"--frames {text!r} is not START:STOP") from None
-    if not (0 <= a < b <= n):
-        raise HumarError(f"--frames {text}: the TRC has {n} frames")
-    return slice(a, b)
+    from humar_jax.ik_run import parse_frame_range
+
+    return slice(*parse_frame_range(text, n, option="--frames"))
 
 
 def run_plot(args) -> int:

@@ -24,6 +24,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="LM iterations per frame (default 8)")
     parser.add_argument("--keypoint-weight", type=float, default=None,
                         help="also fit Halpe26 keypoints found in the TRC with this weight (default 0: off)")
+    parser.add_argument("--no-rescale", action="store_true",
+                        help="keep the calibrated segment lengths (default: scale each segment to the "
+                             "trial's median marker distances, humar_jax.body.scaling)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
@@ -60,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
         model = build_model(p_static, st.names, args.height, args.mass, window)
         how = f"calibrated on {args.static_trc} frames {window[0]}:{window[1]}"
     elif args.static == "auto":
-        model, label = auto_calibrate(p_world, trc.names, trc.time_s, args.height, args.mass, config=config)
+        model, label = auto_calibrate(p_world, trc.names, trc.time_s, args.height, args.mass, config=config,
+                                      rescale=not args.no_rescale)
         how = f"auto-calibrated ({label} gave the lowest marker RMS)"
     elif args.static:
         static = parse_frame_range(args.static, trc.num_frames)
@@ -68,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         how = f"scaled to {args.height} m, {args.mass} kg"
     result = run_ik(p_world, trc.names, trc.time_s, height_m=args.height, mass_kg=args.mass,
-                    static=static, config=config, model=model, progress=not args.quiet)
+                    static=static, config=config, model=model, progress=not args.quiet,
+                    rescale=not args.no_rescale)
     write_mot(args.out, result.time_s, result.root, result.q_rad)
     rms_mm = result.residual_rms_m * 1e3
     ok = np.isfinite(rms_mm)
@@ -77,5 +82,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"marker RMS [mm]: median {np.median(rms_mm[ok]):.1f}, mean {np.mean(rms_mm[ok]):.1f}, "
               f"95th pct {np.percentile(rms_mm[ok], 95):.1f}, max {np.max(rms_mm[ok]):.1f}; "
               f"converged {int(result.converged.sum())}/{trc.num_frames} frames")
+    if result.scale_factors:
+        from humar_jax.body.scaling import PLAUSIBLE_FACTOR
+
+        lo, hi = PLAUSIBLE_FACTOR
+        changed = [f"{k} x{v:.2f}" + ("" if lo < v < hi else " (implausible: not applied)")
+                   for k, v in result.scale_factors.items() if abs(v - 1.0) > 0.02]
+        print("segments rescaled to the trial: " + (", ".join(changed) if changed else "none (already within 2 %)"))
     print(f"wrote {args.out}", file=sys.stdout)
     return 0
