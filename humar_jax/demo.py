@@ -163,14 +163,14 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     p_all = np.concatenate([kp3d, markers], axis=1)
     t0 = time.perf_counter()
     ik = run_ik(p_all, names, time_s, height_m=subject.height_m, mass_kg=subject.mass_kg,
-                static=(0, n_static), progress=True)
+                static=(0, n_static), rescale=False, progress=True)  # causal: no whole-trial rescaling
     timings["ik_s"] = time.perf_counter() - t0
     rmse_deg = _rmse_deg(ik.q_rad, q_gt)
     # reference: IK on the ground-truth markers of the true model isolates the solver's own error
     from humar_jax.body.model import default_model
 
     ik_ref = run_ik(markers_gt, list(MARKER_NAMES), time_s,
-                    model=default_model(subject.height_m, subject.mass_kg))
+                    model=default_model(subject.height_m, subject.mass_kg), rescale=False)
     rmse_ref_deg = _rmse_deg(ik_ref.q_rad, q_gt)
 
     # files

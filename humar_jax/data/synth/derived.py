@@ -74,7 +74,8 @@ def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) ->
     markers = np.asarray(augment_sequence(aug, kp_in, h, m), np.float64)
     rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
     n_static = max(2, int(round(config.static_s * rate)))
-    ik = run_ik(markers, MARKER_NAMES, trial["time_s"], h, m, static=(0, n_static))
+    # as the paper's real-time pipeline: calibrated on the first standing pose, no whole-trial rescaling
+    ik = run_ik(markers, MARKER_NAMES, trial["time_s"], h, m, static=(0, n_static), rescale=False)
     return dict(
         jcp_tri_m=jcp.astype(np.float32), jcp_tri_valid=valid, markers_aug_m=markers.astype(np.float32),
         ik_q_rad=ik.q_rad.astype(np.float32), ik_root=ik.root.astype(np.float32),
