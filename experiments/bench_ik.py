@@ -30,8 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from humar_jax.paths import shared_data_dir
+
 REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data" / "opencap_walk"
+DATA = shared_data_dir() / "opencap_walk"
 
 
 def machine() -> dict:
