@@ -40,6 +40,7 @@ import numpy as np
 from humar_jax.data.trc import world_from_yup, yup_from_world
 from humar_jax.errors import HumarError
 from humar_jax.skeletons import HALPE26
+from humar_jax.precision import full_f32
 
 MODEL_VERSION = "v0.3"
 HIDDEN = 128
@@ -252,6 +253,7 @@ def _part_step(part: AugmenterPart, packed, kp_model_m, mid_m, height_m, mass_kg
     return new_carry, markers, valid
 
 
+@full_f32
 def _step_kernel(aug: Augmenter, state, kp_world_m, height_m, mass_kg):
     """All parts, one frame: ``(state, (..., 26, 3)) -> (state, (..., M, 3), valid (..., P))``."""
     dtype = jnp.float32
@@ -278,6 +280,7 @@ def _step_jit(aug, state, kp_world_m, height_m, mass_kg):
     return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)
 
 
+@full_f32
 def _scan_kernel(aug, state, kp_seq_world_m, height_m, mass_kg):
     """Time axis ``-3`` of ``(..., T, 26, 3)``. Returns ``(state, (..., T, M, 3), (..., T, P))``."""
     kp_t = jnp.moveaxis(jnp.asarray(kp_seq_world_m, jnp.float32), -3, 0)
@@ -298,6 +301,7 @@ def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
 
 
 @partial(jax.jit, static_argnames="window")
+@full_f32
 def _windowed_jit(aug, kp_seq_world_m, height_m, mass_kg, window: int):
     t_len = kp_seq_world_m.shape[0]
     pad = jnp.full((window - 1, *kp_seq_world_m.shape[1:]), jnp.nan, jnp.float32)

@@ -31,6 +31,7 @@ from humar_jax import augmenter as A
 from humar_jax.data.trc import read_trc_world
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
+from humar_jax.precision import full_f32
 
 
 @dataclass(frozen=True)
@@ -153,6 +154,7 @@ def _split(io, val_fraction: float):
     return train, val
 
 
+@full_f32
 def _loss_fn(net, params, x, y):
     """Masked MSE of a ``(B, W, D)`` batch run from a zero state."""
     valid_x = jnp.all(jnp.isfinite(x), axis=-1, keepdims=True)

@@ -17,6 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from humar_jax.precision import full_f32
+
 
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
@@ -80,6 +82,7 @@ def distort_normalised(xy: jax.Array, dist: jax.Array) -> jax.Array:
     return jnp.concatenate([xd, yd], axis=-1)
 
 
+@full_f32
 def project(rig: CameraRig, p_world_m: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Project world points into every camera, with distortion.
 
@@ -287,6 +290,7 @@ def rotation_from_rodrigues(rvec: jax.Array) -> jax.Array:
 # Undistortion
 # --------------------------------------------------------------------------------------------------
 
+@full_f32
 def undistort_normalised(xy_d: jax.Array, dist: jax.Array, iterations: int = 10) -> jax.Array:
     """Invert :func:`distort_normalised` by OpenCV's fixed-point iteration (``cv::undistortPoints``).
 
@@ -307,6 +311,7 @@ def undistort_normalised(xy_d: jax.Array, dist: jax.Array, iterations: int = 10)
     return jax.lax.fori_loop(0, iterations, body, xy_d)
 
 
+@full_f32
 def undistort_points(rig: CameraRig, uv_px: jax.Array, iterations: int = 10,
                      has_points_axis: bool | None = None) -> jax.Array:
     """Remove lens distortion from pixels: the ideal pinhole pixels of the same ``K``.

@@ -79,11 +79,24 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `humar ... | head`: the reader left; not an error of ours
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
         return 0
     return int(result or 0)
 
 
+def console() -> None:
+    """Entry point of the ``humar`` console script: :func:`main`, then exit with its status.
+
+    After a closed pipe (``humar ... | head``) stdout is pointed at /dev/null so that the
+    interpreter's final flush does not print a second BrokenPipeError.
+    """
+    code = main()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()

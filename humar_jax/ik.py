@@ -31,6 +31,7 @@ from humar_jax.body.dofs import NUM_DOFS
 from humar_jax.body.fk import forward_kinematics
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.ik_jacobian import fk_with_jacobians
+from humar_jax.precision import full_f32
 from humar_jax.lm import LMConfig, solve_box_lm
 
 NUM_UNKNOWNS = 6 + NUM_DOFS  # 28
@@ -138,6 +139,7 @@ def _marker_stats(model, x, t, w, valid):
     return rms, jnp.where(valid, err, jnp.nan)
 
 
+@full_f32
 def _solve(model, targets, weights, x_start, x_prior, config, iterations, kp_targets, kp_weights):
     dtype = x_start.dtype
     t, w, valid = _valid_targets(targets, weights)
@@ -283,6 +285,7 @@ _LIMBS = _limb_groups()
 _START_UNIT = np.random.default_rng(20021).uniform(0.05, 0.95, (64, NUM_DOFS))
 
 
+@full_f32
 def initial_pose(model, targets_world_m, weights, config: IKConfig = IKConfig()) -> IKResult:
     """First-frame solution from scratch, robust to the limbs' local minima.
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from humar_jax.body import topology as topo
 from humar_jax.body.fk import FKResult, forward_kinematics, joint_angles
+from humar_jax.precision import full_f32
 
 S = topo.NUM_SEGMENTS
 
@@ -60,6 +61,7 @@ def _slot_axes(model, fk: FKResult, root, q_rad):
     return jnp.stack([u_a, u_b, u_c], axis=1)
 
 
+@full_f32
 def point_jacobian(model, fk: FKResult, root, q_rad, points_world_m, point_segment: np.ndarray):
     """``(N, 3, 28)`` d point / d x for points ``(N, 3)`` fixed in segments ``point_segment (N,)``."""
     dtype = points_world_m.dtype

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import jax
 import jax.numpy as jnp
+from humar_jax.precision import full_f32
 
 
 @jax.tree_util.register_dataclass
@@ -70,6 +71,7 @@ def _binding(x, g, lower, upper):
     return ((x <= lower) & (g > 0)) | ((x >= upper) & (g < 0))
 
 
+@full_f32
 def solve_box_lm(
     residual_fn: Callable[[jax.Array], jax.Array] | None,
     x0: jax.Array,

@@ -42,6 +42,7 @@ import numpy as np
 
 from humar_jax import cameras
 from humar_jax.errors import ConfigError
+from humar_jax.precision import full_f32
 
 #: Largest number of view subsets evaluated for exclusion (2^V grows fast; Pose2Sim has no cap).
 MAX_SUBSETS = 4096
@@ -284,6 +285,7 @@ def _refine(rig, p, valid, views, uv_raw, w_view, reproj, steps: int):
 
 
 @functools.partial(jax.jit, static_argnames=("min_views", "refine_steps", "undistort", "exclude"))
+@full_f32
 def _triangulate_kernel(rig, uv_px, conf, min_confidence, max_reproj_px, *,
                         min_views: int, refine_steps: int, undistort: bool, exclude: bool):
     dtype = jnp.result_type(uv_px.dtype, rig.K.dtype, jnp.float32)
@@ -360,6 +362,7 @@ def triangulate(rig: cameras.CameraRig, uv_px, conf, config: TriangulationConfig
 
 
 @jax.jit
+@full_f32
 def _spread_gate(result: TriangulationResult, max_spread_m) -> TriangulationResult:
     """Invalidate points farther than ``max_spread_m`` from their frame's median valid point."""
     p = result.p_world_m  # (..., K, 3), NaN where invalid

@@ -2,7 +2,9 @@
 
 * The persistent compilation cache (``$HUMAR_JAX_CACHE`` or ``~/.cache/humar-jax/jax-tests``)
   makes a second run of the suite skip most XLA compiles.
-* ``XLA_FLAGS=--xla_cpu_use_fusion_emitters=false`` keeps MJX on CPU usable (jax >= 0.7.1).
+* ``XLA_FLAGS=--xla_cpu_use_fusion_emitters=false`` keeps MJX on CPU usable (jax 0.7.1-0.10); the
+  XLA of jaxlib 0.11 no longer knows the flag and aborts the process on it (seen on the GPU
+  machine), so it is set only for older jaxlibs.
 * Tests that read ``../shared/data`` take the ``shared_data`` fixture and skip, with a reason,
   when it is absent.
 """
@@ -12,7 +14,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
+from importlib.metadata import version as _version  # noqa: E402
+
+if tuple(int(x) for x in _version("jaxlib").split(".")[:2]) < (0, 11):
+    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import jax  # noqa: E402

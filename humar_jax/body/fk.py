@@ -20,6 +20,7 @@ import numpy as np
 
 from humar_jax.body import topology as topo
 from humar_jax.body.model import BodyModel
+from humar_jax.precision import full_f32
 
 
 @jax.tree_util.register_dataclass
@@ -77,6 +78,7 @@ def joint_angles(model: BodyModel, q_rad: jax.Array) -> jax.Array:
     return sign * vals
 
 
+@full_f32
 def forward_kinematics(model: BodyModel, root: jax.Array, q_rad: jax.Array) -> FKResult:
     """Segment poses, joint centres, markers and keypoints for one pose.
 

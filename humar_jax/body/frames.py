@@ -34,6 +34,7 @@ import jax.numpy as jnp
 
 from humar_jax.body import topology as topo
 from humar_jax.body.model import BodyModel
+from humar_jax.precision import full_f32
 
 _EPS = 1e-12
 
@@ -112,6 +113,7 @@ def foot_frame(markers: jax.Array, ankle_centre: jax.Array, s: str) -> tuple[jax
     return frame_y_x(normal, toe - calc), ankle_centre
 
 
+@full_f32
 def segment_frames(markers_world_m: jax.Array, model: BodyModel) -> tuple[jax.Array, jax.Array]:
     """ISB frames of all segments from the 43 markers.
 
@@ -228,6 +230,7 @@ def _to_q(ang: jax.Array) -> jax.Array:
     return ang.reshape(ang.shape[:-2] + (-1,))[..., _ORDER] * jnp.asarray(_ORDER_SIGN, dtype=ang.dtype)
 
 
+@full_f32
 def angles_from_markers(markers_world_m: jax.Array, model: BodyModel) -> tuple[jax.Array, jax.Array]:
     """Root and joint angles computed analytically from the 43 markers (ISB frames, no fitting).
 

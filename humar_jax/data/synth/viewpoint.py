@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from humar_jax.precision import full_f32
 
 
 def rot_zyx(yaw, pitch, roll):
@@ -41,6 +42,7 @@ def paper_test_transforms(seed: int = 2024):
     return random_rigid(jax.random.PRNGKey(seed), (4,))
 
 
+@full_f32
 def apply_rigid(R, t, p_world_m, pivot_m=None):
     """``p' = R (p - c) + c + t`` on ``p_world_m (..., K, 3)``; ``R (..., 3, 3)``, ``t (..., 3)``
     broadcast over leading axes (per frame or one for all); pivot ``c (..., 3)`` defaults to the
