@@ -17,7 +17,7 @@ Datasets (read-only, ``../shared/data``):
 Every model is then rescaled to the trial's median marker distances, as ``humar ik`` does
 (:func:`humar_jax.body.scaling.rescale_to_trial`); ``--no-rescale`` turns that off.
 
-Writes ``results/ik_vs_opensim_<dataset>.json`` and ``.png``. Different models, so offsets are
+Writes ``results/ik_vs_opensim_<walk|walk_auto|pose2sim|pose2sim_auto>.json`` and ``.png``. Different models, so offsets are
 expected: OpenSim's pelvis/femur/tibia frames are placed by its scaled generic model, ours by
 ISB landmarks; the difference in segment-frame definitions shows up as a near-constant offset
 per DoF, while the correlation tells whether the motion itself agrees.
@@ -208,9 +208,10 @@ def main(argv=None) -> int:
             "acceptance_r": ACCEPT,
             "dofs": table,
         }
-        (out_dir / f"ik_vs_opensim_{name}.json").write_text(json.dumps(result, indent=2))
-        plot(name, ours, ref, table, run.time_s, out_dir / f"ik_vs_opensim_{name}.png")
-        print(f"wrote {out_dir / f'ik_vs_opensim_{name}.json'} and .png")
+        stem = out_dir / f"ik_vs_opensim_{name.replace('opencap_', '')}"  # walk, walk_auto, pose2sim, ...
+        stem.with_suffix(".json").write_text(json.dumps(result, indent=2))
+        plot(name, ours, ref, table, run.time_s, stem.with_suffix(".png"))
+        print(f"wrote {stem}.json and .png")
     return 1 if failed else 0
 
 
