@@ -319,6 +319,20 @@ def write_gif(ds, key, path, seconds=(20.0, 80.0), max_mb=2.0):
     return os.path.getsize(path) / 1e6
 
 
+def placement_stats(ds: SynthDataset) -> dict:
+    """Pelvis distance to the rig centre (horizontal) and heading relative to the pelvis-to-rig direction."""
+    rig_xy = np.asarray(ds.rig().camera_centres_world_m(), np.float64).mean(0)[:2]
+    pos = np.concatenate([tr["root"][:, [2, 0]] for _, tr in ds]).astype(np.float64)  # world (x, y)
+    dist = np.linalg.norm(rig_xy - pos, axis=1)
+    to_rig = np.rad2deg(np.arctan2(-(rig_xy[0] - pos[:, 0]), rig_xy[1] - pos[:, 1]))  # 0 = world +Y
+    still = np.concatenate([tr["lower_label"] != A.WALKING for _, tr in ds])
+    head = np.concatenate([np.rad2deg(tr["root"][:, 5]) for _, tr in ds]) - to_rig
+    head = (head[still] + 180) % 360 - 180
+    return dict(distance_to_rig_m=[float(dist.min()), float(dist.max())], x_m=[float(pos[:, 0].min()), float(pos[:, 0].max())],
+                fraction_frames_2p5_to_4m=float(np.mean((dist >= 2.5) & (dist <= 4.0))),
+                fraction_not_walking_facing_within_30deg=float(np.mean(np.abs(head) <= 30.0)))  # fmt: skip
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=None, help="existing dataset folder (default: generate into the user cache)")
@@ -329,6 +343,10 @@ def main() -> int:
     ap.add_argument("--regenerate", action="store_true", help="regenerate even if the cached dataset exists")
     ap.add_argument("--no-derived", action="store_true", help="skip the derived-input accuracy (test split)")
     args = ap.parse_args()
+    if args.data is not None and not (Path(args.data) / "manifest.json").is_file():
+        print(f"error: {args.data} holds no HUMAR-S dataset (manifest.json); generate one with `humar synth --out {args.data}`",
+              file=sys.stderr)  # fmt: skip
+        return 2
     RESULTS.mkdir(exist_ok=True)
     folder, gen = generate(args)
     ds = SynthDataset(folder)
@@ -342,13 +360,7 @@ def main() -> int:
     report["feet"] = foot_stats(ds, rate)
     test = sequence_split(ds.keys, test_trials=(max(t for _, t in ds.keys),), val_trials=())["test"]
     report["detector_model"] = noise_stats(ds, test)
-    pos = np.concatenate([tr["root"][:, [2, 0]] for _, tr in ds])
-    head = np.concatenate([np.rad2deg(tr["root"][tr["lower_label"] != A.WALKING, 5]) for _, tr in ds])
-    head = (head + 180) % 360 - 180
-    report["placement"] = dict(distance_to_rig_m=[float(3.0 - pos[:, 1].max()), float(3.0 - pos[:, 1].min())],
-                               x_m=[float(pos[:, 0].min()), float(pos[:, 0].max())],
-                               fraction_frames_2p5_to_4m=float(np.mean((3.0 - pos[:, 1] >= 2.5) & (3.0 - pos[:, 1] <= 4.0))),
-                               fraction_not_walking_facing_within_30deg=float(np.mean(np.abs(head) <= 30.0)))  # fmt: skip
+    report["placement"] = placement_stats(ds)
     if not args.no_derived:
         try:
             report["derived_test_split"] = derived_stats(ds, test)

@@ -43,11 +43,35 @@ def test_gaussian_part_has_the_documented_std_and_ar1_correlation():
     expected = np.sqrt(1 - cfg.shared_var) * N.keypoint_std_px(cfg, s_px)  # (26,) independent part only
     emp = err[:, 0].std(axis=(0, 2))
     np.testing.assert_allclose(emp, expected, rtol=0.05)
+    # the documented std, from the literal COCO OKS sigmas (cocoapi cocoeval.py) and s = sqrt(0.5 box area)
+    coco = np.array([.26, .25, .25, .35, .35, .79, .79, .72, .72, .62, .62, 1.07, 1.07, .87, .87, .89, .89]) / 10
+    box = np.ptp(uv[0, 0], axis=0)
+    doc = np.sqrt(1 - 0.95) * 0.35 * coco * np.sqrt(0.5 * box[0] * box[1])
+    np.testing.assert_allclose(emp[:17], doc, rtol=0.05)
     phi = np.exp(-1.0 / (rate * cfg.tau_s))
     lag1 = np.mean([np.corrcoef(err[1:, 0, k, 0], err[:-1, 0, k, 0])[0, 1] for k in range(26)])
     assert abs(lag1 - phi) < 0.03
     assert not flags["occluded"].any() and not flags["swapped"].any() and not flags["dropout"].any()
     assert np.all((conf > 0.35) & (conf <= 0.95))
+
+
+def test_dropout_and_swap_rates_match_the_documented_rates_per_second():
+    cfg = N.default_config()
+    T, rate = 6000, 20.0  # 300 s at 20 Hz, 2 views
+    uv = _static_pose(T, V=2)
+    depth = np.full(uv.shape[:-1], 3.0)
+    lateral = np.zeros((T, 2))
+    lateral[:, 1] = 1.0  # view 1 sees the shoulders edge-on: swaps x (1 + swap_side_gain)
+    _, conf, flags = N.apply_2d_noise(cfg, np.random.default_rng(7), uv, uv, depth, np.array([[1920, 1080]] * 2), lateral, rate)
+    drop_rate_hz = flags["dropout"].mean() * rate  # per keypoint per view per second
+    assert abs(drop_rate_hz - 0.05) < 0.005  # 312,000 draws, ~780 events: +-2.8 sigma
+    assert np.all(conf[flags["dropout"]] < 0.25)
+    sw = flags["swapped"]
+    starts = (sw[1:] & ~sw[:-1]).sum(0) / (T / rate)  # episodes per second per view
+    assert 0.01 < starts[0] < 0.04  # documented 0.02 /s (~6 episodes: loose)
+    assert 0.07 < starts[1] < 0.21  # 0.02 x 7 = 0.14 /s (~42 expected, +-3 sigma)
+    mean_len_s = sw[:, 1].sum() / rate / max((sw[1:, 1] & ~sw[:-1, 1]).sum(), 1)
+    assert 0.15 < mean_len_s < 0.5  # documented mean 0.25 s (+ one frame of discretisation)
 
 
 def test_shared_part_is_a_3d_offset_with_the_documented_std():
@@ -185,6 +209,46 @@ def test_bad_options_give_clear_errors(tmp_path, tiny_dataset):
     assert not (tmp_path / "x" / "manifest.json").exists()
 
 
+def _cli_error(capsys, argv) -> str:
+    """Run the CLI, expect exit status 2 and exactly one ``error:`` line (no traceback)."""
+    capsys.readouterr()
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "Traceback" not in err[0], err
+    return err[0]
+
+
+def test_cli_refuses_bad_folders_and_files_with_one_error_line_and_loses_nothing(tiny_dataset, tmp_path, capsys):
+    import shutil
+
+    before = {p: p.read_bytes() for p in sorted(tiny_dataset.rglob("*")) if p.is_file()}
+    msg = _cli_error(capsys, ["synth", "--out", str(tiny_dataset), "--subjects", "1", "--trials", "1", "--no-progress"])
+    assert "--overwrite" in msg
+    assert {p: p.read_bytes() for p in sorted(tiny_dataset.rglob("*")) if p.is_file()} == before  # untouched
+    (tmp_path / "empty").mkdir()
+    assert "manifest.json not found" in _cli_error(capsys, ["synth", "--out", str(tmp_path / "empty"), "--derived-only"])
+    assert "--trials" in _cli_error(capsys, ["synth", "--out", str(tmp_path / "y"), "--trials", "0"])
+    assert "writable" in _cli_error(capsys, ["synth", "--out", "/proc/humar_s_test", "--subjects", "1"])
+    d = tmp_path / "v2"
+    shutil.copytree(tiny_dataset, d)
+    m = json.loads((d / "manifest.json").read_text())
+    (d / "manifest.json").write_text(json.dumps(m | {"schema_version": 2}))
+    assert "schema version 2" in _cli_error(capsys, ["synth", "--out", str(d), "--derived-only", "--no-progress"])
+    (d / "manifest.json").write_text(json.dumps(m))
+    # a truncated or garbage trial file: a clear error naming the file, not a zipfile traceback
+    f = d / "trials" / "s01_t01.npz"
+    data = f.read_bytes()
+    for broken in (data[: len(data) // 2], data[:1000], b"not a zip"):
+        f.write_bytes(broken)
+        with pytest.raises(InputFileError, match="s01_t01.npz is missing or corrupt"):
+            SynthDataset(d).trial(1, 1)
+    assert SynthDataset(d).trial(1, 2)["q_rad"].shape[1] == 22  # the other trials still load
+    # --overwrite replaces the whole dataset: no trial of the old, larger one is left behind
+    write_dataset(d, S.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=12.0), overwrite=True, progress=False)
+    assert sorted(x.name for x in (d / "trials").iterdir()) == ["s01_t01.npz"] and len(SynthDataset(d)) == 1
+    assert SynthDataset(d).trial(1, 1)["time_s"].size == 120
+
+
 def test_cli_writes_a_loadable_dataset(tmp_path):
     rc = cli_main(["synth", "--out", str(tmp_path / "c"), "--subjects", "1", "--trials", "1", "--seed", "3",
                    "--rate-hz", "30", "--duration-s", "12", "--rig", "moving", "--no-progress"])  # fmt: skip
@@ -201,9 +265,17 @@ def test_sequence_and_subject_splits():
     sp = splits.sequence_split(keys)
     assert {t for _, t in sp["test"]} == {10} and len(sp["test"]) == 11
     assert (len(sp["train"]), len(sp["val"]), len(sp["test"])) == (77, 22, 11)  # 70 / 20 / 10 %
+    for s in range(1, 12):  # per subject: trials 1-9 train / validate, trial 10 tests
+        assert {t for ss, t in sp["train"] + sp["val"] if ss == s} == set(range(1, 10))
+        assert [t for ss, t in sp["test"] if ss == s] == [10]
+    assert sorted(sp["train"] + sp["val"] + sp["test"]) == sorted(keys)  # a partition
     ss = splits.subject_split(keys)
+    assert sorted(ss["train"] + ss["val"] + ss["test"]) == sorted(keys)
     subj = {k: {s for s, _ in v} for k, v in ss.items()}
-    assert not (subj["train"] & subj["test"]) and not (subj["train"] & subj["val"]) and subj["test"] == {10, 11}
+    assert not (subj["train"] & subj["test"]) and not (subj["train"] & subj["val"]) and not (subj["val"] & subj["test"])
+    assert subj["test"] == {10, 11} and subj["val"] == {9} and len(ss["test"]) == 20
+    with pytest.raises(ConfigError, match="no subject numbered"):
+        splits.subject_split([(1, 1), (2, 1)])
     folds = splits.subject_folds(keys, 11)
     assert sorted(s for f in folds for s, _ in f["test"][:1]) == list(range(1, 12))
     with pytest.raises(ConfigError):
@@ -225,10 +297,25 @@ def test_viewpoint_transforms_are_rigid_and_vmappable():
     d0 = np.linalg.norm(p[:, :, None] - p[:, None], axis=-1)
     d1 = np.linalg.norm(np.asarray(out)[:, :, :, None] - np.asarray(out)[:, :, None], axis=-1)
     np.testing.assert_allclose(d1, np.broadcast_to(d0, d1.shape), atol=1e-4)
-    # numpy reference: R (p - c) + c + t
-    c = p.mean(1)
-    ref = np.einsum("ij,tkj->tki", Rn[0], p - c[:, None]) + (c + np.asarray(t[0]))[:, None]
+    # rigid over the whole sequence: distances between points of different frames are kept too
+    # (a per-frame pivot would keep the walk's world direction while the body yaws)
+    flat0, flat1 = p.reshape(-1, 3), np.asarray(out[1], np.float64).reshape(-1, 3)
+    np.testing.assert_allclose(np.linalg.norm(flat1[:, None] - flat1[None], axis=-1),
+                               np.linalg.norm(flat0[:, None] - flat0[None], axis=-1), atol=1e-4)  # fmt: skip
+    # numpy reference: R (p - c) + c + t, c the centroid of all points of all frames
+    c = p.reshape(-1, 3).mean(0)
+    ref = np.einsum("ij,tkj->tki", Rn[0], p - c) + c + np.asarray(t[0], np.float64)
     np.testing.assert_allclose(np.asarray(out[0]), ref, atol=1e-5)
+    # a missing (NaN) point stays missing and leaves the others as they were
+    p_gap = p.copy()
+    p_gap[3, 5] = np.nan
+    out_gap = np.asarray(viewpoint.apply_rigid_jit(R[0], t[0], p_gap))
+    assert np.isnan(out_gap[3, 5]).all() and np.isfinite(np.delete(out_gap.reshape(-1, 3), 3 * 26 + 5, 0)).all()
+    # a walk along +y, yawed by the transform, walks along R @ (0, 1, 0)
+    walk = p[:1] * 0.1 + np.arange(7)[:, None, None] * np.array([0.0, 0.1, 0.0])
+    moved_walk = np.asarray(viewpoint.apply_rigid_jit(R[0], t[0], walk), np.float64)
+    step = np.diff(moved_walk.mean(1), axis=0)
+    np.testing.assert_allclose(step, np.broadcast_to(Rn[0] @ [0.0, 0.1, 0.0], step.shape), atol=1e-5)
     ts = np.arange(0, 60, 0.1)
     Rm, tm = viewpoint.moving_camera(ts, jax.random.PRNGKey(1))
     moved = viewpoint.apply_rigid_jit(Rm, tm, jnp.broadcast_to(jnp.asarray(p[:1]), (ts.size, 26, 3)))
@@ -236,7 +323,7 @@ def test_viewpoint_transforms_are_rigid_and_vmappable():
     assert step < 0.1 and np.ptp(np.asarray(tm)[:, 0]) > 0.3  # smooth, yet it moves
 
 
-def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny_dataset):
+def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny_dataset, tmp_path):
     """Triangulated JCPs, augmented markers and IK angles from the noisy 2D keypoints, vs truth."""
     from humar_jax.augmenter import load_augmenter
     from humar_jax.data.synth.derived import derive_dataset, load_derived
@@ -251,6 +338,15 @@ def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny
         load_derived(ds, 1, 1)
     derive_dataset(ds, keys=[(1, 1)], progress=False)
     tr, de = ds.trial(1, 1), load_derived(ds, 1, 1)
+    # a cache made from another generation of the dataset is refused (regenerated with --overwrite)
+    import shutil
+
+    other = tmp_path / "regenerated"
+    shutil.copytree(tiny_dataset, other)
+    m = json.loads((other / "manifest.json").read_text())
+    (other / "manifest.json").write_text(json.dumps(m | {"seed": m["seed"] + 1}))
+    with pytest.raises(InputFileError, match="stale"):
+        load_derived(SynthDataset(other), 1, 1)
     T = tr["time_s"].size
     assert de["jcp_tri_m"].shape == (T, 26, 3) and de["markers_aug_m"].shape == (T, 43, 3) and de["ik_q_rad"].shape == (T, 22)
     tri = np.linalg.norm(de["jcp_tri_m"] - tr["keypoints_world_m"], axis=-1)

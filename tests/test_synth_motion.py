@@ -127,6 +127,13 @@ def test_grammar_transitions_and_reaction_delay(trial):
         assert np.any((dt > 0.1) & (dt < 1.0))
     gaps = np.diff(out["cue_times_s"])
     assert np.all((gaps >= 5.0) & (gaps <= 15.0))
+    # every cue is obeyed: the cued label is performed soon after it (a seat from a squat needs
+    # standing up + sitting down, ~4.5 s; everything else one reaction delay + one transition)
+    for ct, cl in zip(out["cue_times_s"], out["cue_labels"]):
+        stream = low if cl in A.LOWER_COMMANDS else up
+        done = np.flatnonzero((t >= ct) & (stream == cl))
+        assert done.size and t[done[0]] - ct < 6.0, (ct, cl)
+        assert t[done[0]] - ct > 0.1  # never before the reaction delay
 
 
 def _runs(mask):
@@ -184,3 +191,34 @@ def test_confusable_trio_is_close_in_joint_space(trial):
     # shoulders raised in front for all three (the ambiguity the paper reports)
     for lab in trio:
         assert 20.0 < mean[lab][0] < 70.0 and 20.0 < mean[lab][2] < 70.0
+
+
+def test_every_frame_has_one_lower_and_one_upper_label(trial):
+    _, _, out, _ = trial
+    T = out["time_s"].size
+    assert out["lower_label"].shape == (T,) and out["upper_label"].shape == (T,)
+    assert np.all((out["lower_label"] >= 1) & (out["lower_label"] <= 7))
+    assert np.all((out["upper_label"] >= 8) & (out["upper_label"] <= 17))
+    bg = out["upper_label"] == A.BACKGROUND  # the background variant is set exactly while label 17
+    assert np.all((out["background_variant"] >= 0) == bg)
+
+
+def test_subject_faces_the_rig_and_stays_at_the_paper_distance(trial):
+    """Facing measured on the FK keypoints (hip line), not on the stored heading, vs the rig centre."""
+    from humar_jax.cameras import default_stereo_rig
+
+    _, _, out, fk = trial
+    kp = np.asarray(fk.keypoints_world_m, np.float64)
+    from humar_jax.skeletons import HALPE26
+
+    names = list(HALPE26.names)
+    right = kp[:, names.index("RHip")] - kp[:, names.index("LHip")]
+    fwd = np.cross([0.0, 0.0, 1.0], right)[:, :2]  # neutral: right = +X -> forward = +Y
+    rig_c = np.asarray(default_stereo_rig().camera_centres_world_m(), np.float64).mean(0)
+    pelvis = 0.5 * (kp[:, names.index("RHip")] + kp[:, names.index("LHip")])
+    to_rig = rig_c[:2] - pelvis[:, :2]
+    ang = np.degrees(np.arctan2(fwd[:, 0] * to_rig[:, 1] - fwd[:, 1] * to_rig[:, 0], np.einsum("ti,ti->t", fwd, to_rig)))
+    still = out["lower_label"] != A.WALKING
+    assert np.mean(np.abs(ang[still]) <= 30.0) > 0.97 and np.median(np.abs(ang[still])) < 20.0
+    dist = np.linalg.norm(to_rig, axis=1)
+    assert np.mean((dist >= 2.5) & (dist <= 4.0)) > 0.95 and dist.min() > 2.0

@@ -10,8 +10,10 @@ noisy 2D keypoints, and cached next to the dataset:
   ``static_s`` seconds (the subject stands idle before the first cue, as the paper calibrates on
   the first pose).
 
-Layout: ``DIR/derived/s01_t01.npz`` + ``DIR/derived/derived.json`` (settings). Needs the augmenter
-weights (``humar augmenter install``).
+Layout: ``DIR/derived/s01_t01.npz`` + ``DIR/derived/derived.json`` (settings and the fingerprint of
+the manifest they were derived from: a cache of another generation of the dataset, or of other
+settings, is recomputed by :func:`derive_dataset` and refused by :func:`load_derived`). Needs the
+augmenter weights (``humar augmenter install``).
 """
 
 from __future__ import annotations
@@ -92,8 +94,17 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
     aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
     out = ds.root / "derived"
     out.mkdir(exist_ok=True)
-    rig = ds.rig()
+    meta = dict(version=DERIVED_VERSION, dataset=ds.fingerprint, config=_plain(dataclasses.asdict(config)))
+    meta = json.loads(json.dumps(meta))  # as read back (tuples -> lists)
     keys = list(keys or ds.keys)
+    if _read_meta(out) != meta:  # another dataset generation or other settings: the whole cache is stale
+        stale = list(out.glob("s*_t*.npz"))
+    else:
+        stale = [out / f"s{s:02d}_t{t:02d}.npz" for s, t in keys] if overwrite else []
+    for path in stale:
+        path.unlink(missing_ok=True)
+    (out / "derived.json").write_text(json.dumps(meta, indent=1))
+    rig = ds.rig()
     bar = None
     if progress:
         from tqdm import tqdm
@@ -101,7 +112,7 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
         bar = tqdm(total=len(keys), unit="trial", desc="derived")
     for s, t in keys:
         path = out / f"s{s:02d}_t{t:02d}.npz"
-        if overwrite or not path.exists():
+        if not path.exists():
             arrays = derive_trial(ds.trial(s, t), rig, ds.subject(s), aug, config)
             tmp = path.with_name(path.name + ".part")
             with open(tmp, "wb") as fh:
@@ -111,9 +122,14 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
             bar.update(1)
     if bar is not None:
         bar.close()
-    meta = dict(version=DERIVED_VERSION, config=_plain(dataclasses.asdict(config)))
-    (out / "derived.json").write_text(json.dumps(meta, indent=1))
     return out
+
+
+def _read_meta(out: Path) -> dict | None:
+    try:
+        return json.loads((out / "derived.json").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def _plain(x):
@@ -126,8 +142,13 @@ def _plain(x):
 
 def load_derived(ds, subject: int, trial: int) -> dict[str, np.ndarray]:
     """The cached derived arrays of one trial (run :func:`derive_dataset` first)."""
+    from humar_jax.data.synth.files import load_npz
+
     path = ds.root / "derived" / f"s{subject:02d}_t{trial:02d}.npz"
+    todo = f"compute the derived inputs with `humar synth --out {ds.root} --derived-only`"
     if not path.is_file():
-        raise InputFileError(f"{path} not found; compute the derived inputs with `humar synth --out {ds.root} --derived-only`")
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+        raise InputFileError(f"{path} not found; {todo}")
+    meta = _read_meta(path.parent)
+    if meta is None or meta.get("dataset") != ds.fingerprint:
+        raise InputFileError(f"{path} was derived from another generation of {ds.root} (stale cache); {todo}")
+    return load_npz(path, todo)

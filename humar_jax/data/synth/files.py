@@ -12,9 +12,12 @@ The manifest is written last, so a folder with a manifest is a complete dataset.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Iterator
 
@@ -97,6 +100,7 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
     if render.rig not in rigs.RIG_KINDS:
         raise ConfigError(f"unknown rig {render.rig!r}; choose one of {', '.join(rigs.RIG_KINDS)}")
     out_dir = check_writable(Path(out_dir), overwrite)
+    (out_dir / "manifest.json").unlink(missing_ok=True)  # only reached with --overwrite; written again last
     subjects = sample_subjects(config, seed)
     deck = deal_cue_kinds(config, seed)
     jobs = [(s, r) for s in range(config.num_subjects) for r in range(config.trials_per_subject)]
@@ -134,7 +138,20 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
     tmp = path.with_name("manifest.json.part")
     tmp.write_text(json.dumps(manifest, indent=1))
     os.replace(tmp, path)
+    keep = {f["file"] for f in files}  # trials of a replaced, larger dataset (only reached with --overwrite)
+    for old in (out_dir / "trials").glob("s*_t*.npz"):
+        if f"trials/{old.name}" not in keep:
+            old.unlink()
     return path
+
+
+def load_npz(path: Path, remedy: str) -> dict[str, np.ndarray]:
+    """All arrays of one ``.npz``; a missing, truncated or corrupt file raises :class:`InputFileError`."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise InputFileError(f"{path} is missing or corrupt ({type(exc).__name__}: {exc}); {remedy}") from None
 
 
 def _jsonable(x):
@@ -156,7 +173,8 @@ class SynthDataset:
         if not path.is_file():
             raise InputFileError(f"{path} not found; generate a dataset with `humar synth --out {self.root}`")
         try:
-            m = json.loads(path.read_text())
+            text = path.read_bytes()
+            m = json.loads(text)
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise InputFileError(f"{path} is not valid JSON ({exc}); regenerate the dataset") from None
         if m.get("schema") != SCHEMA:
@@ -167,6 +185,8 @@ class SynthDataset:
                 f"{SCHEMA_VERSION}; regenerate it with `humar synth` (or use the matching humar-jax release)"
             )
         self.manifest = m
+        #: identifies this generation of the dataset (derived caches made from another are stale)
+        self.fingerprint = hashlib.sha256(text).hexdigest()[:16]
         self._index = {(f["subject"], f["trial"]): f for f in m["files"]}
         self._cache: dict[tuple[int, int], dict] = {}
 
@@ -199,12 +219,7 @@ class SynthDataset:
             return self._cache[key]
         if key not in self._index:
             raise KeyError(f"no trial s{key[0]:02d}_t{key[1]:02d} in {self.root}")
-        path = self.root / self._index[key]["file"]
-        try:
-            with np.load(path) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise InputFileError(f"{path} is missing or corrupt ({exc}); regenerate the dataset") from None
+        arrays = load_npz(self.root / self._index[key]["file"], "regenerate the dataset with `humar synth --overwrite`")
         if cache:
             self._cache[key] = arrays
         return arrays

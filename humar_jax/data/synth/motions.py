@@ -131,6 +131,66 @@ def _seated_pose(legs: LegGeometry, chair_m: float, shank_tilt_deg: float, tilt_
     return thigh - tilt_deg, knee, shank_tilt_deg
 
 
+def _stand_pose(t: np.ndarray, rng: np.random.Generator, lean0: float):
+    """Quiet standing with postural sway: ``(q_deg (T, 22), pelvis_deg (T, 3), walk weight 0)``."""
+    T = t.shape[0]
+    knee_r = 3.0 + 2.0 * (0.5 + 0.5 * sway(rng, t, 1.0, 0.02, 0.08, 1))
+    knee_l = 3.0 + 2.0 * (0.5 - 0.5 * sway(rng, t, 1.0, 0.02, 0.08, 1))
+    ankle = 2.0 + sway(rng, t, 0.8)
+    tilt = -2.0 + sway(rng, t, 0.8)
+    q = np.zeros((T, 22))
+    q[:, IDX["lumbar_flexion"]] = -lean0 + sway(rng, t, 1.2)
+    q[:, IDX["lumbar_rotation"]] = sway(rng, t, 1.5)
+    for s, kn in (("r", knee_r), ("l", knee_l)):
+        q[:, IDX[f"knee_flexion_{s}"]] = kn
+        q[:, IDX[f"ankle_dorsiflexion_{s}"]] = ankle
+        q[:, IDX[f"hip_adduction_{s}"]] = -2.0 + sway(rng, t, 0.6)
+        q[:, IDX[f"hip_rotation_{s}"]] = 4.0 + sway(rng, t, 1.0)
+    pel = np.stack([tilt, sway(rng, t, 0.8), sway(rng, t, 1.0)], -1)
+    return q, pel, 0.0
+
+
+def _held_posture(t, rng, lean0, knee, ankle, tilt, lumbar, abd, rot, sw=1.0):
+    """A held symmetric posture (seat or squat) with sway; degrees; as :func:`_stand_pose`."""
+    T = t.shape[0]
+    q = np.zeros((T, 22))
+    q[:, IDX["lumbar_flexion"]] = lumbar - lean0 + sway(rng, t, sw)
+    q[:, IDX["lumbar_rotation"]] = sway(rng, t, sw)
+    for s in "rl":
+        q[:, IDX[f"knee_flexion_{s}"]] = knee + sway(rng, t, 0.5 * sw)
+        q[:, IDX[f"ankle_dorsiflexion_{s}"]] = ankle
+        q[:, IDX[f"hip_adduction_{s}"]] = abd + sway(rng, t, 0.5 * sw)
+        q[:, IDX[f"hip_rotation_{s}"]] = rot + sway(rng, t, sw)
+    pel = np.stack([np.full(T, tilt) + sway(rng, t, 0.5 * sw), sway(rng, t, 0.5), sway(rng, t, 0.5)], -1)
+    return q, pel, 0.0
+
+
+def _sit_pose(t, rng, lean0, legs: LegGeometry, chair_height_m: float):
+    shank = rng.uniform(0.0, 12.0)
+    tilt = rng.uniform(0.0, 8.0)  # posterior pelvic tilt on a seat
+    _, knee, ankle = _seated_pose(legs, chair_height_m, shank, tilt)
+    return _held_posture(t, rng, lean0, knee, ankle, tilt, rng.uniform(0.0, 12.0), -rng.uniform(2, 8), rng.uniform(0, 8))
+
+
+def _squat_pose(t, rng, lean0, amplitude: float):
+    a = amplitude * rng.normal(1.0, 0.05)
+    knee = np.clip(118.0 * a, 100.0, 130.0)
+    ankle = np.clip(28.0 * a, 20.0, 30.0)
+    return _held_posture(t, rng, lean0, knee, ankle, -rng.uniform(10, 18), rng.uniform(8.0, 18.0), -rng.uniform(8, 15),
+                         rng.uniform(5, 15), 1.5)  # fmt: skip
+
+
+def _transition_bump(t: np.ndarray, seg, amplitude: float) -> np.ndarray:
+    """``(T, 2)`` (lumbar flexion, pelvis tilt) overlay in degrees of a sit/stand/squat transition:
+    a squared-sine bump peaking at 40 % of standing up, 60 % of going down."""
+    tau = np.clip((t - seg.onset_s) / seg.duration_s, 0.0, 1.0)
+    peak = 0.4 if seg.kind == A.STANDING_UP else 0.6
+    bump = np.where(tau < peak, np.sin(0.5 * np.pi * tau / peak), np.cos(0.5 * np.pi * (tau - peak) / (1 - peak))) ** 2
+    bump *= (tau > 0) & (tau < 1)
+    depth = 1.0 if seg.kind != A.SQUATTING_DOWN else 0.5
+    return np.stack([depth * 22.0 * amplitude * bump, depth * -14.0 * bump], -1)
+
+
 def lower_body(plan: TrialPlan, t: np.ndarray, legs: LegGeometry, rng: np.random.Generator):
     """Lower-body stream.
 
@@ -143,87 +203,33 @@ def lower_body(plan: TrialPlan, t: np.ndarray, legs: LegGeometry, rng: np.random
     T = t.shape[0]
     lean0 = legs.neutral_trunk_lean_deg
     f_stride = stride_frequency_hz(subj.height_m, subj.tempo) * rng.normal(1.0, 0.03)
-
-    def stand_fn(k_var):
-        knee_r = 3.0 + 2.0 * (0.5 + 0.5 * sway(rng, t, 1.0, 0.02, 0.08, 1))
-        knee_l = 3.0 + 2.0 * (0.5 - 0.5 * sway(rng, t, 1.0, 0.02, 0.08, 1))
-        ankle = 2.0 + sway(rng, t, 0.8)
-        tilt = -2.0 + sway(rng, t, 0.8)
-        q = np.zeros((T, 22))
-        q[:, IDX["lumbar_flexion"]] = -lean0 + sway(rng, t, 1.2)
-        q[:, IDX["lumbar_rotation"]] = sway(rng, t, 1.5)
-        for s, kn in (("r", knee_r), ("l", knee_l)):
-            q[:, IDX[f"knee_flexion_{s}"]] = kn
-            q[:, IDX[f"ankle_dorsiflexion_{s}"]] = ankle
-            q[:, IDX[f"hip_adduction_{s}"]] = -2.0 + sway(rng, t, 0.6)
-            q[:, IDX[f"hip_rotation_{s}"]] = 4.0 + sway(rng, t, 1.0)
-        pel = np.stack([tilt, sway(rng, t, 0.8), sway(rng, t, 1.0)], -1)
-        return q, pel, 0.0
-
-    def walk_fn(seg):
-        phase = f_stride * (t - seg.onset_s)
-        q, pel = gait_pose(phase, subj.gait_amplitude * rng.normal(1.0, 0.03), subj.arm_swing)
-        q[:, IDX["lumbar_flexion"]] += -lean0
-        nonlocal stance_seg
-        stance_seg = stance_share_right(phase)
-        return q, pel, 1.0
-
-    def posture_fn(knee, ankle, tilt, lumbar, abd, rot, sw=1.0):
-        q = np.zeros((T, 22))
-        q[:, IDX["lumbar_flexion"]] = lumbar - lean0 + sway(rng, t, sw)
-        q[:, IDX["lumbar_rotation"]] = sway(rng, t, sw)
-        for s in "rl":
-            q[:, IDX[f"knee_flexion_{s}"]] = knee + sway(rng, t, 0.5 * sw)
-            q[:, IDX[f"ankle_dorsiflexion_{s}"]] = ankle
-            q[:, IDX[f"hip_adduction_{s}"]] = abd + sway(rng, t, 0.5 * sw)
-            q[:, IDX[f"hip_rotation_{s}"]] = rot + sway(rng, t, sw)
-        pel = np.stack([np.full(T, tilt) + sway(rng, t, 0.5 * sw), sway(rng, t, 0.5), sway(rng, t, 0.5)], -1)
-        return q, pel, 0.0
-
-    def sit_fn():
-        shank = rng.uniform(0.0, 12.0)
-        tilt = rng.uniform(0.0, 8.0)  # posterior pelvic tilt on a seat
-        _, knee, ankle = _seated_pose(legs, plan.chair_height_m, shank, tilt)
-        return posture_fn(knee, ankle, tilt, rng.uniform(0.0, 12.0), -rng.uniform(2, 8), rng.uniform(0, 8))
-
-    def squat_fn():
-        a = subj.amplitude * rng.normal(1.0, 0.05)
-        knee = np.clip(118.0 * a, 100.0, 130.0)
-        ankle = np.clip(28.0 * a, 20.0, 30.0)
-        return posture_fn(knee, ankle, -rng.uniform(10, 18), rng.uniform(8.0, 18.0), -rng.uniform(8, 15), rng.uniform(5, 15), 1.5)
-
     q = np.zeros((T, 22))
     pel = np.zeros((T, 3))
     walk_w = np.zeros(T)
     bumps = np.zeros((T, 2))  # (lumbar flexion, pelvis tilt) overlays of sit/stand transitions
     stance = np.full(T, 0.5)
-    stance_seg = None
     for k, seg in enumerate(plan.lower):
-        stance_seg = None
-        if seg.kind == A.WALKING:
-            fq, fp, fw = walk_fn(seg)
-        elif seg.kind in (A.STANDING, A.STANDING_UP):
-            fq, fp, fw = stand_fn(seg.variant)
-        elif seg.kind in (A.SITTING_DOWN, A.SITTING):
-            fq, fp, fw = sit_fn() if seg.kind == A.SITTING_DOWN else (None, None, None)
-        else:  # SQUATTING_DOWN / SQUATTING
-            fq, fp, fw = squat_fn() if seg.kind == A.SQUATTING_DOWN else (None, None, None)
-        if fq is None:  # the held posture continues the one reached by its transition
+        if seg.kind in (A.SITTING, A.SQUATTING):  # the held posture continues the one reached by its transition
             continue
+        if seg.kind == A.WALKING:
+            phase = f_stride * (t - seg.onset_s)
+            fq, fp = gait_pose(phase, subj.gait_amplitude * rng.normal(1.0, 0.03), subj.arm_swing)
+            fq[:, IDX["lumbar_flexion"]] += -lean0
+            fw = 1.0
+            # a walking bout owns the stance pattern from its onset on
+            stance = np.where(t >= seg.onset_s, stance_share_right(phase), stance)
+        elif seg.kind in (A.STANDING, A.STANDING_UP):
+            fq, fp, fw = _stand_pose(t, rng, lean0)
+        elif seg.kind == A.SITTING_DOWN:
+            fq, fp, fw = _sit_pose(t, rng, lean0, legs, plan.chair_height_m)
+        else:  # SQUATTING_DOWN
+            fq, fp, fw = _squat_pose(t, rng, lean0, subj.amplitude)
         s = min_jerk((t - seg.onset_s) / max(seg.duration_s, 1e-3)) if k else np.ones(T)
         q = (1 - s)[:, None] * q + s[:, None] * fq
         pel = (1 - s)[:, None] * pel + s[:, None] * fp
         walk_w = (1 - s) * walk_w + s * fw
-        if stance_seg is not None:  # a walking bout owns the stance pattern from its onset on
-            stance = np.where(t >= seg.onset_s, stance_seg, stance)
         if seg.kind in (A.STANDING_UP, A.SITTING_DOWN, A.SQUATTING_DOWN):
-            tau = np.clip((t - seg.onset_s) / seg.duration_s, 0.0, 1.0)
-            peak = 0.4 if seg.kind == A.STANDING_UP else 0.6
-            bump = np.where(tau < peak, np.sin(0.5 * np.pi * tau / peak), np.cos(0.5 * np.pi * (tau - peak) / (1 - peak))) ** 2
-            bump *= (tau > 0) & (tau < 1)
-            depth = 1.0 if seg.kind != A.SQUATTING_DOWN else 0.5
-            bumps[:, 0] += depth * 22.0 * subj.amplitude * bump
-            bumps[:, 1] += depth * -14.0 * bump
+            bumps += _transition_bump(t, seg, subj.amplitude)
     q[:, IDX["lumbar_flexion"]] += bumps[:, 0]
     pel[:, 0] += bumps[:, 1]
     # feet-flat closure away from walking

@@ -12,28 +12,28 @@ from humar_jax.errors import ConfigError
 Key = tuple[int, int]
 
 
-def sequence_split(keys: list[Key], test_trials=(10,), val_trials=(8, 9)) -> dict[str, list[Key]]:
-    test, val = set(int(t) for t in test_trials), set(int(t) for t in val_trials)
+def _split(keys: list[Key], axis: int, what: str, test, val) -> dict[str, list[Key]]:
+    """Split ``keys`` on their subject (``axis`` 0) or trial (1) number."""
+    test, val = set(int(x) for x in test), set(int(x) for x in val)
     if test & val:
-        raise ConfigError(f"test trials {sorted(test)} and validation trials {sorted(val)} overlap")
+        raise ConfigError(f"test {what}s {sorted(test)} and validation {what}s {sorted(val)} overlap")
     out = {"train": [], "val": [], "test": []}
-    for s, t in keys:
-        out["test" if t in test else "val" if t in val else "train"].append((s, t))
+    for key in keys:
+        out["test" if key[axis] in test else "val" if key[axis] in val else "train"].append(tuple(key))
     if not out["test"]:
-        raise ConfigError(f"no trial numbered {sorted(test)} in the dataset (it has trials {sorted({t for _, t in keys})})")
+        have = sorted({k[axis] for k in keys})
+        raise ConfigError(f"no {what} numbered {sorted(test)} in the dataset (it has {what}s {have})")
     return out
+
+
+def sequence_split(keys: list[Key], test_trials=(10,), val_trials=(8, 9)) -> dict[str, list[Key]]:
+    """The paper's sequence-wise split: per subject, ``test_trials`` test, ``val_trials`` validate."""
+    return _split(keys, 1, "trial", test_trials, val_trials)
 
 
 def subject_split(keys: list[Key], test_subjects=(10, 11), val_subjects=(9,)) -> dict[str, list[Key]]:
-    test, val = set(int(s) for s in test_subjects), set(int(s) for s in val_subjects)
-    if test & val:
-        raise ConfigError(f"test subjects {sorted(test)} and validation subjects {sorted(val)} overlap")
-    out = {"train": [], "val": [], "test": []}
-    for s, t in keys:
-        out["test" if s in test else "val" if s in val else "train"].append((s, t))
-    if not out["test"]:
-        raise ConfigError(f"no subject numbered {sorted(test)} in the dataset")
-    return out
+    """Subject-exclusive: ``test_subjects`` test, ``val_subjects`` validate, the others train."""
+    return _split(keys, 0, "subject", test_subjects, val_subjects)
 
 
 def subject_folds(keys: list[Key], k: int) -> list[dict[str, list[Key]]]:

@@ -41,6 +41,8 @@ FOOT_POINTS = {
 #: default rig (y = 3 m) and inside its field of view.
 AREA_X_M = (-0.8, 0.8)
 AREA_Y_M = (-0.45, -0.05)
+#: Horizontal centre of the camera rigs (default pair at y = 3 m): "facing the rig" is towards it.
+RIG_CENTRE_XY_M = (0.0, 3.0)
 _J = {n: i for i, n in enumerate(topo.JOINT_NAMES)}
 
 
@@ -118,14 +120,20 @@ def _steer(plan, rng, dt, walk_w, may_turn, f_xy_prev, f_xy, w):
     """Heading and horizontal pelvis position (plain-float loop: the steering feeds back on position).
 
     Walking: turn (<= 150 deg/s x tempo) towards a waypoint of the walkable area, a new one once
-    within 0.45 m. Standing / going down: turn (<= 60 deg/s) back to the trial's facing angle.
+    within 0.45 m. Standing / going down: turn (<= 60 deg/s) back to the trial's facing angle
+    relative to the direction to the rig (``RIG_CENTRE_XY_M``).
     Position: the soft-weighted stance foot keeps its world position between frames.
     """
     T = walk_w.size
     psi = np.zeros(T)
     pos = np.zeros((T, 2))
     px, py = float(rng.uniform(-0.4, 0.4)), float(rng.uniform(-0.6, 0.1))
-    h = float(plan.facing_rad)
+    rx, ry = RIG_CENTRE_XY_M
+
+    def facing(x, y):  # the trial's facing angle, relative to the direction from the pelvis to the rig
+        return plan.facing_rad + math.atan2(-(rx - x), ry - y)
+
+    h = facing(px, py)
     psi[0], pos[0] = h, (px, py)
     wx, wy = px, py
     omega_walk, omega_stand = math.radians(150.0) * plan.subject.tempo, math.radians(60.0)
@@ -133,7 +141,7 @@ def _steer(plan, rng, dt, walk_w, may_turn, f_xy_prev, f_xy, w):
     ci = 0
     fx, fy = f_xy[..., 0].tolist(), f_xy[..., 1].tolist()
     gx, gy = f_xy_prev[..., 0].tolist(), f_xy_prev[..., 1].tolist()
-    ww, wl, turn, wts = walk_w.tolist(), w.tolist(), may_turn.tolist(), None
+    ww, wl, turn = walk_w.tolist(), w.tolist(), may_turn.tolist()
     c0, s0 = math.cos(h), math.sin(h)
     for t in range(1, T):
         if ww[t] > 0.3:
@@ -148,7 +156,7 @@ def _steer(plan, rng, dt, walk_w, may_turn, f_xy_prev, f_xy, w):
             omega = omega_walk * ww[t]
         elif turn[t]:
             wx, wy = px, py
-            err = (plan.facing_rad - h + math.pi) % (2 * math.pi) - math.pi
+            err = (facing(px, py) - h + math.pi) % (2 * math.pi) - math.pi
             omega = omega_stand
         else:
             err, omega = 0.0, 0.0

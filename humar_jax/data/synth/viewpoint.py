@@ -5,7 +5,9 @@ set's 3D JCPs. :func:`random_rigid` draws such transforms (yaw about the vertica
 subject, small pitch/roll, a horizontal shift); :func:`paper_test_transforms` gives the four used
 for evaluation (fixed by a seed); :func:`moving_camera` gives a smooth per-frame transform, the
 points as seen from a camera carried by a moving robot. All transforms act as
-``p' = R (p - c) + c + t`` with ``c`` the pivot (the subject's mean hip centre by default).
+``p' = R (p - c) + c + t`` with ``c`` one fixed pivot for the whole sequence (by default the
+centroid of all its points over all frames), so a sequence moves as one rigid body: a walk turns
+with the body instead of keeping its world direction.
 """
 
 from __future__ import annotations
@@ -45,10 +47,14 @@ def paper_test_transforms(seed: int = 2024):
 @full_f32
 def apply_rigid(R, t, p_world_m, pivot_m=None):
     """``p' = R (p - c) + c + t`` on ``p_world_m (..., K, 3)``; ``R (..., 3, 3)``, ``t (..., 3)``
-    broadcast over leading axes (per frame or one for all); pivot ``c (..., 3)`` defaults to the
-    points' centroid per frame."""
+    broadcast over leading axes (per frame or one for all); pivot ``c (3,)`` (or broadcastable to
+    ``(..., 3)``) defaults to the centroid of all the finite points of ``p_world_m`` (every
+    frame): a fixed point, so the transform of a sequence is rigid across frames too. A missing
+    (NaN) point stays NaN and does not spread to the others."""
     p = jnp.asarray(p_world_m)
-    c = jnp.mean(p, axis=-2) if pivot_m is None else jnp.asarray(pivot_m)
+    assert p.ndim >= 2 and p.shape[-1] == 3, p.shape
+    c = jnp.nanmean(p.reshape(-1, 3), axis=0) if pivot_m is None else jnp.asarray(pivot_m)  # NaN = missing point
+    c = jnp.broadcast_to(c, p.shape[:-2] + (3,))
     return jnp.einsum("...ij,...kj->...ki", R, p - c[..., None, :]) + (c + t)[..., None, :]
 
 
