@@ -110,7 +110,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
 
     from humar_jax import augmenter, cameras, triangulation
     from humar_jax.body.dofs import DOF_NAMES
-    from humar_jax.body.model import MARKER_NAMES
+    from humar_jax.body.model import MARKER_NAMES, default_model
     from humar_jax.data.mot import write_mot
     from humar_jax.data.trc import write_trc
     from humar_jax.ik_run import run_ik
@@ -167,8 +167,6 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     timings["ik_s"] = time.perf_counter() - t0
     rmse_deg = _rmse_deg(ik.q_rad, q_gt)
     # reference: IK on the ground-truth markers of the true model isolates the solver's own error
-    from humar_jax.body.model import default_model
-
     ik_ref = run_ik(markers_gt, list(MARKER_NAMES), time_s,
                     model=default_model(subject.height_m, subject.mass_kg), rescale=False)
     rmse_ref_deg = _rmse_deg(ik_ref.q_rad, q_gt)
