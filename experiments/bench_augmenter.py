@@ -24,10 +24,10 @@ import numpy as np
 
 from _bench import machine_info
 from humar_jax import augmenter as A
+from humar_jax.augmenter_train import raw_features
 from humar_jax.augmenter_weights import default_weights_dir, onnx_path
-from humar_jax.data.trc import read_trc_world, yup_from_world
+from humar_jax.data.trc import read_trc_world
 from humar_jax.paths import shared_data_dir
-from humar_jax.skeletons import HALPE26
 
 DEMO = "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc"
 WALK = "opencap_walk/walk.trc"
@@ -99,13 +99,10 @@ def main() -> None:
     root = default_weights_dir()
     stats = []
     for part, feats in (("lower", A.LOWER_FEATURES), ("upper", A.UPPER_FEATURES)):
-        stats.append((HALPE26.indices(feats), np.load(root / f"v0.3_{part}/mean.npy"), np.load(root / f"v0.3_{part}/std.npy")))
-    y = yup_from_world(kp.astype(float))
-    mid = 0.5 * (y[:, HALPE26.index("RHip")] + y[:, HALPE26.index("LHip")])
+        stats.append((feats, np.load(root / f"v0.3_{part}/mean.npy"), np.load(root / f"v0.3_{part}/std.npy")))
     inputs = []
-    for idx, mean, std in stats:
-        x = ((y[:, idx] - mid[:, None]) / h).reshape(len(y), -1)
-        x = np.concatenate([x, np.full((len(x), 1), h), np.full((len(x), 1), m)], axis=1)
+    for feats, mean, std in stats:
+        x, _ = raw_features(kp.astype(float), h, m, feats)
         inputs.append(((x - mean) / std).astype(np.float32))
     for threads in (0, 1):  # 0 = onnxruntime's default (as Pose2Sim runs it), 1 = one thread
         opts = ort.SessionOptions()

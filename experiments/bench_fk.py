@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _bench import machine_info
 
 from humar_jax.body.fk import forward_kinematics, forward_kinematics_batch, forward_kinematics_jit, standing_root
 from humar_jax.body.frames import angles_from_markers_jit
@@ -69,12 +68,7 @@ def main() -> None:
                  **_time(lambda: angles_from_markers_jit(mkn, model), max(rep // 10, 20))})
     for r in rows:
         r["median_per_frame_us"] = 1e3 * r["median_ms"] / r["frames"]
-    machine = {
-        "platform": platform.platform(), "processor": platform.processor(), "python": platform.python_version(),
-        "cpu_count": os.cpu_count(), "affinity_cpus": len(os.sched_getaffinity(0)), "jax": jax.__version__,
-        "backend": jax.default_backend(), "device": str(jax.devices()[0]),
-        "note": "CPU shared with other processes while measuring: medians of many repeats",
-    }
+    machine = machine_info("CPU shared with other processes while measuring: medians of many repeats")
     print(f"{'case':42s} {'median ms':>10s} {'per frame us':>13s} {'p90 ms':>8s}")
     for r in rows:
         print(f"{r['case']:42s} {r['median_ms']:10.4f} {r['median_per_frame_us']:13.2f} {r['p90_ms']:8.4f}")

@@ -125,17 +125,23 @@ def pairs_from_trc(keypoint_trcs, marker_trcs, height_m, mass_kg, marker_names=N
 # ----------------------------------------------------------------------------------------------
 
 
+def raw_features(kp_world_m: np.ndarray, height_m: float, mass_kg: float, feature_names: tuple[str, ...]):
+    """NumPy twin of the augmenter's input, before z-scoring: ``kp_world_m (T, 26, 3)`` HALPE26 ->
+    ``(x (T, 3F+2), mid_model_m (T, 3))``: model-frame keypoints relative to the mid-hip over height,
+    then height and mass; ``mid_model_m`` is the mid-hip in the model frame."""
+    kp_m = kp_world_m @ A.R_MODEL_WORLD.T
+    mid = 0.5 * (kp_m[:, HALPE26.index("RHip")] + kp_m[:, HALPE26.index("LHip")])
+    x = ((kp_m[:, HALPE26.indices(feature_names)] - mid[:, None]) / height_m).reshape(len(kp_m), -1)
+    x = np.concatenate([x, np.full((len(x), 1), height_m), np.full((len(x), 1), mass_kg)], axis=1)
+    return x, mid
+
+
 def _raw_io(pairs: Pairs, feature_names: tuple[str, ...]):
     """Per trial: un-normalised inputs ``(T, 3F+2)`` and targets ``(T, 3R)`` in the model frame."""
-    idx = HALPE26.indices(feature_names)
-    rm = A.R_MODEL_WORLD
     out = []
     for kp, mk, h, m in zip(pairs.keypoints_world_m, pairs.markers_world_m, pairs.height_m, pairs.mass_kg):
-        kp_m, mk_m = kp @ rm.T, mk @ rm.T
-        mid = 0.5 * (kp_m[:, HALPE26.index("RHip")] + kp_m[:, HALPE26.index("LHip")])
-        x = ((kp_m[:, idx] - mid[:, None]) / h).reshape(len(kp), -1)
-        x = np.concatenate([x, np.full((len(x), 1), h), np.full((len(x), 1), m)], axis=1)
-        y = ((mk_m - mid[:, None]) / h).reshape(len(kp), -1)
+        x, mid = raw_features(kp, h, m, feature_names)
+        y = ((mk @ A.R_MODEL_WORLD.T - mid[:, None]) / h).reshape(len(kp), -1)
         out.append((x, y))
     return out
 

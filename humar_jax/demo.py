@@ -76,7 +76,7 @@ def _rmse_deg(q_rad: np.ndarray, q_ref_rad: np.ndarray) -> np.ndarray:
 
 
 def _scene(config: DemoConfig):
-    from humar_jax.data.synth import render, sessions
+    from humar_jax.data.synth import render, rigs, sessions
 
     session = sessions.SessionConfig(
         num_subjects=1, trials_per_subject=1, trial_duration_s=config.duration_s, rate_hz=config.rate_hz,
@@ -85,8 +85,9 @@ def _scene(config: DemoConfig):
     # the paper's mean participant (1.72 m, 70 kg), with a sampled movement style
     subject = dataclasses.replace(sessions.sample_subjects(session, config.seed)[0], height_m=1.72, mass_kg=70.0)
     cues = sessions.deal_cue_kinds(session, config.seed)[0, 0]
-    trial = render.render_trial(session, render.default_config(), subject, 0, cues, config.seed)
-    return subject, trial
+    render_config = render.default_config()
+    trial = render.render_trial(session, render_config, subject, 0, cues, config.seed)
+    return subject, trial, rigs.static_rig(render_config.rig)  # the rig the trial was rendered with
 
 
 def _augmenter(config: DemoConfig):
@@ -108,7 +109,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     """Run the demo, write its files to ``out_dir`` and return the metrics (also printed)."""
     import jax.numpy as jnp
 
-    from humar_jax import augmenter, cameras, triangulation
+    from humar_jax import augmenter, triangulation
     from humar_jax.body.dofs import DOF_NAMES
     from humar_jax.body.model import MARKER_NAMES, default_model
     from humar_jax.data.mot import write_mot
@@ -122,7 +123,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
-    subject, trial = _scene(config)
+    subject, trial, rig = _scene(config)
     timings["synthesise_s"] = time.perf_counter() - t0
     time_s = trial["time_s"]
     kp_gt = trial["keypoints_world_m"].astype(np.float64)
@@ -130,7 +131,6 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     q_gt = trial["q_rad"].astype(np.float64)
 
     # 2D -> 3D
-    rig = cameras.default_stereo_rig()
     t0 = time.perf_counter()
     tri = triangulation.triangulate(
         rig, jnp.asarray(trial["kp2d_px"]), jnp.asarray(trial["kp2d_conf"]),

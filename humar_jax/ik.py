@@ -27,7 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax.body.dofs import NUM_DOFS
+from humar_jax.body import topology as topo
+from humar_jax.body.dofs import DOF_NAMES, NUM_DOFS
 from humar_jax.body.fk import forward_kinematics
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.ik_jacobian import fk_with_jacobians
@@ -129,18 +130,18 @@ def _lm_config(config: IKConfig, iterations: int) -> LMConfig:
     return LMConfig(iterations=iterations, damping=config.damping, ftol=config.ftol, gtol=config.gtol)
 
 
-def _marker_stats(model, x, t, w, valid):
+def _marker_stats(model, x, t, valid):
     fk = forward_kinematics(model, x[:6], x[6:])
     err = jnp.linalg.norm(fk.markers_world_m - t, axis=-1)
-    used = valid & (w > 0)
-    n = jnp.maximum(jnp.sum(used), 1)
-    rms = jnp.sqrt(jnp.sum(jnp.where(used, err**2, 0.0)) / n)
-    rms = jnp.where(jnp.any(used), rms, jnp.nan)
+    n = jnp.maximum(jnp.sum(valid), 1)  # valid already excludes zero weights
+    rms = jnp.sqrt(jnp.sum(jnp.where(valid, err**2, 0.0)) / n)
+    rms = jnp.where(jnp.any(valid), rms, jnp.nan)
     return rms, jnp.where(valid, err, jnp.nan)
 
 
 @full_f32
-def _solve(model, targets, weights, x_start, x_prior, config, iterations, kp_targets, kp_weights):
+def _solve(model, targets, weights, x_start, config, iterations, kp_targets, kp_weights):
+    """LM from ``x_start``, which is also the prior's anchor (the previous frame's solution)."""
     dtype = x_start.dtype
     t, w, valid = _valid_targets(targets, weights)
     sqrt_w = jnp.sqrt(w / jnp.maximum(jnp.sum(w), 1e-12))[:, None]
@@ -160,7 +161,7 @@ def _solve(model, targets, weights, x_start, x_prior, config, iterations, kp_tar
         if use_kp:
             r.append(((fk.keypoints_world_m - kt) * sqrt_kw).ravel())
             J.append((J_k * sqrt_kw[:, :, None]).reshape(-1, NUM_UNKNOWNS))
-        r.append(sqrt_prior * (x - x_prior))
+        r.append(sqrt_prior * (x - x_start))
         J.append(sqrt_prior * eye)
         return jnp.concatenate(r), jnp.concatenate(J)
 
@@ -169,7 +170,7 @@ def _solve(model, targets, weights, x_start, x_prior, config, iterations, kp_tar
                        residual_and_jacobian=residual_and_jacobian)
     finite = jnp.all(jnp.isfinite(res.x))
     x = jnp.where(finite, res.x, jnp.clip(x_start, lower, upper))
-    rms, err = _marker_stats(model, x, t, w, valid)
+    rms, err = _marker_stats(model, x, t, valid)
     return IKResult(
         x=x, root=x[:6], q_rad=x[6:], residual_rms_m=rms, marker_error_m=err,
         converged=res.converged & finite & jnp.any(valid),
@@ -193,7 +194,7 @@ def solve_frame(
     assert targets_world_m.shape == (len(MARKER_NAMES), 3), targets_world_m.shape
     assert weights.shape == (len(MARKER_NAMES),), weights.shape
     assert x_prev.shape == (NUM_UNKNOWNS,), x_prev.shape
-    return _solve(model, targets_world_m, weights, x_prev, x_prev, config, config.iterations,
+    return _solve(model, targets_world_m, weights, x_prev, config, config.iterations,
                   keypoints_world_m, keypoint_weights)
 
 
@@ -220,7 +221,7 @@ def solve_sequence(
         xs["kw"] = jnp.broadcast_to(keypoint_weights, keypoints.shape[:2])
 
     def step(x_prev, frame):
-        res = _solve(model, frame["t"], frame["w"], x_prev, x_prev, config, config.iterations,
+        res = _solve(model, frame["t"], frame["w"], x_prev, config, config.iterations,
                      frame.get("kt"), frame.get("kw"))
         return res.x, res
 
@@ -251,10 +252,6 @@ def _kabsch(src, dst, w):
     return R, cd - R @ cs
 
 
-# C: OpenSim Y-up ground -> world Z-up (world (x, y, z) = ground (z, x, y)).
-_C = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-
-
 def euler_from_R_ground_pelvis(R):
     """``(tilt, list, rotation)`` of ``R = Rz(tilt) @ Rx(list) @ Ry(rotation)`` (``(3, 3)`` -> ``(3,)``)."""
     lst = jnp.arcsin(jnp.clip(R[2, 1], -1.0, 1.0))
@@ -265,9 +262,6 @@ def euler_from_R_ground_pelvis(R):
 
 def _limb_groups():
     """Per limb: ``(dof mask (22,), marker mask (M,))`` for the four limbs (separable given the trunk)."""
-    from humar_jax.body import topology as topo
-    from humar_jax.body.dofs import DOF_NAMES
-
     groups = []
     for side in "rl":
         for segs, stems in (
@@ -305,7 +299,7 @@ def initial_pose(model, targets_world_m, weights, config: IKConfig = IKConfig())
     w_pel = jnp.where(pel & valid, 1.0, 0.0).astype(dtype)
     w_fit = jnp.where(jnp.sum(w_pel > 0) >= 3, w_pel, jnp.where(valid, 1.0, 0.0).astype(dtype))
     R_world, t_world = _kabsch(neutral, t, w_fit)
-    C = jnp.asarray(_C, dtype)
+    C = jnp.asarray(topo.C_WORLD_GROUND, dtype)  # OpenSim Y-up ground -> world Z-up
     # neutral pelvis: R_world_pelvis = C, origin at 0  ->  new R_world_pelvis = R_world @ C
     R_ground = C.T @ R_world @ C
     root = jnp.concatenate([C.T @ t_world, euler_from_R_ground_pelvis(R_ground)])
@@ -313,7 +307,7 @@ def initial_pose(model, targets_world_m, weights, config: IKConfig = IKConfig())
     x_start = jnp.clip(jnp.concatenate([root, zero[6:]]), lower, upper)
 
     def fit(x0, iterations):
-        return _solve(model, targets_world_m, weights, x0, x0, config, iterations, None, None)
+        return _solve(model, targets_world_m, weights, x0, config, iterations, None, None)
 
     first = fit(x_start, config.init_iterations)
     if config.init_starts == 0:

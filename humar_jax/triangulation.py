@@ -288,9 +288,7 @@ def _refine(rig, p, valid, views, uv_raw, w_view, reproj, steps: int):
 @full_f32
 def _triangulate_kernel(rig, uv_px, conf, min_confidence, max_reproj_px, *,
                         min_views: int, refine_steps: int, undistort: bool, exclude: bool):
-    dtype = jnp.result_type(uv_px.dtype, rig.K.dtype, jnp.float32)
-    if not jnp.issubdtype(dtype, jnp.floating):
-        dtype = jnp.float32
+    dtype = jnp.result_type(uv_px.dtype, rig.K.dtype, jnp.float32)  # float32 at least
     rig = jax.tree_util.tree_map(lambda a: jnp.asarray(a, dtype), rig)
     V = rig.num_views
     ok_view, w_view, uv_raw = _view_mask(jnp.asarray(uv_px, dtype), jnp.asarray(conf, dtype), min_confidence)

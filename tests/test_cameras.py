@@ -147,8 +147,17 @@ def test_undistort_inverts_projection_with_skew(points):
         und = undistort_jit(rig, uv, iterations=30, has_points_axis=False)
         np.testing.assert_allclose(np.asarray(und), np.asarray(ideal), rtol=0, atol=1e-6)
         # differentiable: d(undistort)/d(uv) is finite and inverts d(distort)
-        jac = jax.jacobian(lambda x: undistort_points(rig, x, 30, False))(uv[0])
+        jac = jax.jacobian(lambda x: undistort_points(rig, x, 30, False))(uv[0])  # (V, 2, V, 2)
         assert np.isfinite(np.asarray(jac)).all()
+        # chain rule: d(undistort)/d(uv) @ d(project)/dp = d(pinhole)/dp, the latter in closed form
+        p0 = points[0]
+        J_dist = jax.jacobian(lambda q: project(rig, q)[0])(jnp.asarray(p0))  # (V, 2, 3)
+        pc = np.einsum("vij,j->vi", R, p0) + T  # (V, 3) camera frame
+        x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
+        d_xy = np.stack([np.stack([1 / z, 0 * z, -x / z**2], -1), np.stack([0 * z, 1 / z, -y / z**2], -1)], 1)
+        J_pin = np.einsum("vab,vbj,vjk->vak", K[:, :2, :2], d_xy, R)  # (V, 2, 3)
+        np.testing.assert_allclose(np.einsum("vawb,wbi->vai", np.asarray(jac), np.asarray(J_dist)), J_pin,
+                                   rtol=0, atol=1e-6 * np.abs(J_pin).max())
 
 
 def test_rodrigues_matches_cv2_and_is_nan_safe():

@@ -115,12 +115,8 @@ def views_first(uv_kv):
 # ------------------------------------------------------------------------------------------------
 
 def test_two_views_equal_cv2_triangulate_points():
-    rng = np.random.default_rng(1)
     with jax.enable_x64(True):
-        parts = random_rig_np(rng, 2)
-        P = proj_matrices(parts)
-        p = rng.normal(size=(N_POINTS, 3)) * 0.4 + [0, 0, 1.0]
-        uv = pinhole_np(P, p)  # (K, V, 2), noise-free
+        _, parts, P, p, uv = noisy_scene(1, 2, 0.4, 0.0)  # uv (K, V, 2), noise-free
         res = triangulate(rig_of(parts), views_first(uv), np.ones((2, N_POINTS)), TriangulationConfig(min_confidence=0.1))
         X = cv2.triangulatePoints(P[0], P[1], uv[:, 0].T.copy(), uv[:, 1].T.copy())
         p_cv = (X[:3] / X[3]).T
@@ -234,12 +230,9 @@ def test_batch_axes_and_vmap_match_single_calls():
 
 
 def test_gradient_in_pixels_is_finite_and_matches_finite_differences():
-    rng = np.random.default_rng(4)
     with jax.enable_x64(True):
-        parts = random_rig_np(rng, 3)
-        P = proj_matrices(parts)
-        p = rng.normal(size=(N_POINTS, 3)) * 0.3 + [0, 0, 1.0]
-        uv = jnp.asarray(views_first(pinhole_np(P, p) + rng.normal(size=(N_POINTS, 3, 2))))
+        _, parts, _, _, uv = noisy_scene(4, 3, 0.3, 1.0)
+        uv = jnp.asarray(views_first(uv))
         conf = jnp.ones((3, N_POINTS))
         conf = conf.at[2, 0].set(0.0)  # a masked view: its gradient must be 0, not NaN
         rig = rig_of(parts)

@@ -63,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
         markers, valid = A.augment_sequence(aug, kp, args.height, args.mass, return_valid=True)
         markers = np.asarray(markers, dtype=float)
     # An input that already holds augmented markers (e.g. OpenCap's PostAugmentation TRC): replace them.
-    keep = [i for i, n in enumerate(trc.names) if n not in set(aug.marker_names)]
+    marker_names = set(aug.marker_names)
+    keep = [i for i, n in enumerate(trc.names) if n not in marker_names]
     replaced = len(trc.names) - len(keep)
     out = np.concatenate([p_world[:, keep], markers], axis=1)
     shift = 0.0

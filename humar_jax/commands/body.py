@@ -78,10 +78,10 @@ def run_plot(args) -> int:
         trc, p_world, _ = read_trc_world(args.static)
         window = p_world[_frames(args.frames, trc.num_frames)]
         model = calibrate_static(window, trc.names, args.height, args.mass)
-        idx = [trc.names.index(n) if n in trc.names else -1 for n in topo.MARKER_NAMES]
-        if min(idx) < 0:
-            raise InputFileError(f"{args.static} lacks some _study markers needed to draw its pose")
-        observed = np.nanmean(window[:, idx], axis=0)
+        missing = [n for n in topo.MARKER_NAMES if n not in trc.names]
+        if missing:
+            raise InputFileError(f"{args.static} lacks _study markers needed to draw its pose: {', '.join(missing)}")
+        observed = np.nanmean(topo.gather_points(window, trc.names), axis=0)
         root, q = (np.asarray(a, dtype=np.float64) for a in angles_from_markers(jnp.asarray(observed), model))
         what = f"calibrated on {Path(args.static).name}, frames {args.frames}"
     else:

@@ -105,8 +105,6 @@ def _print_table(rig, rms=None, file=None) -> None:
 
 
 def run_intrinsics(args) -> int:
-    import dataclasses
-
     import numpy as np
 
     from humar_jax.calib_io import read_calibration, write_calibration_toml

@@ -38,13 +38,7 @@ def run(args: argparse.Namespace) -> int:
     config = SessionConfig(num_subjects=args.subjects, trials_per_subject=args.trials,
                            trial_duration_s=args.duration_s, rate_hz=args.rate_hz)  # fmt: skip
     if args.derived_only:
-        from humar_jax.data.synth.derived import derive_dataset
-        from humar_jax.data.synth.files import SynthDataset
-
-        t0 = time.perf_counter()
-        out = derive_dataset(SynthDataset(args.out), overwrite=args.overwrite, progress=not args.no_progress)
-        print(f"wrote derived inputs to {out} in {time.perf_counter() - t0:.1f} s")
-        return 0
+        return _derive(args, overwrite=args.overwrite)
     config.validate()
     nc = noise.default_config() if args.noise == "default" else noise.clean_config()
     t0 = time.perf_counter()
@@ -54,10 +48,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {path.parent}: {args.subjects} x {args.trials} trials at {args.rate_hz:g} Hz "
           f"({size / 1e6:.1f} MB) in {time.perf_counter() - t0:.1f} s")  # fmt: skip
     if args.derived:
-        from humar_jax.data.synth.derived import derive_dataset
-        from humar_jax.data.synth.files import SynthDataset
+        return _derive(args, overwrite=True)
+    return 0
 
-        t1 = time.perf_counter()
-        out = derive_dataset(SynthDataset(args.out), overwrite=True, progress=not args.no_progress)
-        print(f"wrote derived inputs to {out} in {time.perf_counter() - t1:.1f} s")
+
+def _derive(args: argparse.Namespace, overwrite: bool) -> int:
+    import time
+
+    from humar_jax.data.synth.derived import derive_dataset
+    from humar_jax.data.synth.files import SynthDataset
+
+    t0 = time.perf_counter()
+    out = derive_dataset(SynthDataset(args.out), overwrite=overwrite, progress=not args.no_progress)
+    print(f"wrote derived inputs to {out} in {time.perf_counter() - t0:.1f} s")
     return 0

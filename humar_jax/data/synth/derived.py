@@ -30,6 +30,7 @@ import numpy as np
 
 from humar_jax import triangulation as TRI
 from humar_jax.body.model import MARKER_NAMES
+from humar_jax.data.synth.rigs import per_frame_rig
 from humar_jax.errors import InputFileError
 
 DERIVED_VERSION = 1
@@ -52,10 +53,7 @@ def triangulate_trial(trial: dict, rig, config: DerivedConfig) -> tuple[np.ndarr
     uv = jnp.asarray(trial["kp2d_px"])
     conf = jnp.asarray(trial["kp2d_conf"])
     if "R_cam_world" in trial:  # moving rig: per-frame extrinsics
-        T = uv.shape[0]
-        rig_t = dataclasses.replace(
-            rig, K=jnp.broadcast_to(rig.K, (T,) + rig.K.shape), dist=jnp.broadcast_to(rig.dist, (T,) + rig.dist.shape),
-            R_cam_world=jnp.asarray(trial["R_cam_world"]), t_cam_world_m=jnp.asarray(trial["t_cam_world_m"]))  # fmt: skip
+        rig_t = per_frame_rig(rig, trial["R_cam_world"], trial["t_cam_world_m"])
         res = jax.vmap(lambda r, u, c: TRI.triangulate(r, u, c, config.triangulation))(rig_t, uv, conf)
     else:
         res = TRI.triangulate(rig, uv, conf, config.triangulation)

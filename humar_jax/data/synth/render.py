@@ -54,14 +54,7 @@ def project_points(rig: cameras.CameraRig, p_world_m: np.ndarray, R=None, t=None
     if R is None:
         uv, d = _project_static(rig, p)  # (T, P, V, 2)
     else:
-        rig_t = dataclasses.replace(
-            rig,
-            K=jnp.broadcast_to(rig.K, R.shape[:2] + (3, 3)),
-            dist=jnp.broadcast_to(rig.dist, R.shape[:2] + (5,)),
-            R_cam_world=jnp.asarray(R, jnp.float32),
-            t_cam_world_m=jnp.asarray(t, jnp.float32),
-        )
-        uv, d = _project_moving(rig_t, p)
+        uv, d = _project_moving(rigs.per_frame_rig(rig, R, t), p)
     return np.swapaxes(np.asarray(uv, np.float64), 1, 2), np.swapaxes(np.asarray(d, np.float64), 1, 2)
 
 

@@ -5,6 +5,9 @@ or, for the moving variant, per-frame extrinsics ``R_cam_world (T, V, 3, 3)``, `
 
 from __future__ import annotations
 
+import dataclasses
+
+import jax.numpy as jnp
 import numpy as np
 
 from humar_jax import cameras
@@ -62,3 +65,16 @@ def moving_extrinsics(time_s: np.ndarray, rng: np.random.Generator, base: camera
     R = np.einsum("vij,tkj->tvik", R0, Rz)  # R_cam_world(t) = R0 Rz(t)^T
     t = -np.einsum("tvij,tvj->tvi", R, centres)
     return R, t
+
+
+def per_frame_rig(rig: cameras.CameraRig, R_cam_world, t_cam_world_m) -> cameras.CameraRig:
+    """``rig`` with per-frame extrinsics ``R_cam_world (T, V, 3, 3)``, ``t_cam_world_m (T, V, 3)``
+    (from :func:`moving_extrinsics`): every leaf gains a leading ``T`` axis, to ``vmap`` over frames."""
+    lead = tuple(R_cam_world.shape[:1])
+    return dataclasses.replace(
+        rig,
+        K=jnp.broadcast_to(rig.K, lead + rig.K.shape),
+        dist=jnp.broadcast_to(rig.dist, lead + rig.dist.shape),
+        R_cam_world=jnp.asarray(R_cam_world, jnp.float32),
+        t_cam_world_m=jnp.asarray(t_cam_world_m, jnp.float32),
+    )
