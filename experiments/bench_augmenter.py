@@ -23,10 +23,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from _bench import machine_info
-from humar_jax import augmenter as A
-from humar_jax.augmenter_train import raw_features
-from humar_jax.augmenter_weights import default_weights_dir, onnx_path
-from humar_jax.data.trc import read_trc_world
+from humar_jax.augmenter import net as A
+from humar_jax.augmenter.train import raw_features
+from humar_jax.augmenter.weights import default_weights_dir, onnx_path
+from humar_jax.io.trc import read_trc_world
 from humar_jax.paths import shared_data_dir
 
 DEMO = "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc"

@@ -21,7 +21,7 @@ import numpy as np
 from _bench import machine_info
 
 from humar_jax.body.fk import forward_kinematics, forward_kinematics_batch, forward_kinematics_jit, standing_root
-from humar_jax.body.frames import angles_from_markers_jit
+from humar_jax.body.segment_frames import angles_from_markers_jit
 from humar_jax.body.model import default_model
 
 

@@ -5,7 +5,7 @@
         [--height 1.86 --mass 83] [--repeats 5] [--out results/bench_ik.json]
 
 OpenSim side: the scaled LaiArnold model OpenCap fitted, OpenCap's marker weights
-(:data:`humar_jax.ik.OPENCAP_MARKER_WEIGHTS`), accuracy 1e-5, constraints enforced (OpenCap's
+(:data:`humar_jax.ik.solve.OPENCAP_MARKER_WEIGHTS`), accuracy 1e-5, constraints enforced (OpenCap's
 ``Setup_IK.xml``), timed two ways: (a) ``InverseKinematicsTool.run()`` on a setup XML written
 into a temp dir (whole tool: file I/O included), (b) the bare ``InverseKinematicsSolver.track``
 loop (per-frame solve only, the fair per-frame number). Marker RMS per frame from the solver.
@@ -130,14 +130,14 @@ def ours_on_trc(trc_path: Path, height_m: float, mass_kg: float, static, repeats
     import jax
     import jax.numpy as jnp
 
-    from humar_jax import ik
-    from humar_jax.data.trc import read_trc_world
-    from humar_jax.ik_run import build_model, map_markers
+    from humar_jax.ik import solve as ik
+    from humar_jax.io.trc import read_trc_world
+    from humar_jax.ik.run import build_model, map_markers
 
     trc, p, _ = read_trc_world(trc_path)
     label = None
     if static == "auto":
-        from humar_jax.ik_run import auto_calibrate
+        from humar_jax.ik.run import auto_calibrate
 
         start = time.perf_counter()
         model, label = auto_calibrate(p, trc.names, trc.time_s, height_m, mass_kg)
@@ -192,9 +192,9 @@ def batched_throughput(streams_list, n_frames: int, repeats: int) -> list[dict]:
     import jax
     import jax.numpy as jnp
 
-    from humar_jax import ik
-    from humar_jax.data.trc import read_trc_world
-    from humar_jax.ik_run import map_markers
+    from humar_jax.ik import solve as ik
+    from humar_jax.io.trc import read_trc_world
+    from humar_jax.ik.run import map_markers
     from humar_jax.body.model import default_model
 
     trc, p, _ = read_trc_world(DATA / "walk.trc")
@@ -226,7 +226,7 @@ def round_trip(noise_mm_list, seeds, n_frames: int) -> list[dict]:
     sys.path.insert(0, str(REPO / "tests"))
     from test_ik import angle_rmse_deg, fk_markers, smooth_motion  # the test suite's generator
 
-    from humar_jax import ik
+    from humar_jax.ik import solve as ik
     from humar_jax.body.model import default_model
 
     model = default_model(1.72, 70.0)
@@ -272,11 +272,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "results" / "bench_ik.json"))
     args = ap.parse_args(argv)
 
-    from humar_jax import ik
+    from humar_jax.ik import solve as ik
 
     trc = Path(args.trc)
     result = {"machine": machine(), "trc": str(trc), "opensim_model": args.osim,
-              "marker_weights": "OpenCap Setup_IK.xml (humar_jax.ik.OPENCAP_MARKER_WEIGHTS)"}
+              "marker_weights": "OpenCap Setup_IK.xml (humar_jax.ik.solve.OPENCAP_MARKER_WEIGHTS)"}
     if not args.skip_opensim:
         import opensim as osim
 

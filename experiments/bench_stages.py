@@ -22,9 +22,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from _bench import machine_info, time_call
-from humar_jax import augmenter, cameras, ik, triangulation
+from humar_jax import triangulation
+from humar_jax.augmenter import net as augmenter
+from humar_jax.camera import model as cameras
+from humar_jax.ik import solve as ik
 from humar_jax.body.model import MARKER_NAMES, default_model
-from humar_jax.data.synth import render, sessions
+from humar_jax.synth import render, sessions
 
 PAPER_MS = {"triangulation + LSTM": 5.5, "inverse kinematics": 15.0, "whole pipeline (incl. 27 ms RTMPose)": 47.5}
 

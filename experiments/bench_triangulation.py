@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from _bench import machine_info, time_call
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.triangulation import TriangulationConfig, triangulate
 
 K_POINTS = 26

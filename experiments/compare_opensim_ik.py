@@ -9,7 +9,7 @@ Datasets (read-only, ``../shared/data``):
   ``walk.mot`` (scaled LaiArnold model); subject 1.86 m, 83 kg (``sessionMetadata.yaml``); our
   model from height and mass (no static trial in the set) unless ``--walk-static A:B``.
 * ``opencap_walk_auto``: the same, our model from ``--static auto`` (8 windows of the walk itself,
-  the one with the lowest IK marker RMS kept; see :func:`humar_jax.ik_run.auto_calibrate`).
+  the one with the lowest IK marker RMS kept; see :func:`humar_jax.ik.run.auto_calibrate`).
 * ``pose2sim``: Pose2Sim demo ``*_LSTM.trc`` of the balancing trial vs Pose2Sim's OpenSim
   reference ``*_LSTM.mot``; our model calibrated on the static trial's ``*_LSTM.trc``.
 * ``pose2sim_auto``: the same, our model from ``--static auto`` on the balancing trial.
@@ -36,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from humar_jax.body.dofs import DOF_NAMES  # noqa: E402
-from humar_jax.data.mot import read_mot  # noqa: E402
+from humar_jax.io.mot import read_mot  # noqa: E402
 from humar_jax.paths import shared_data_dir  # noqa: E402
 
 DATA = shared_data_dir()
@@ -149,8 +149,8 @@ def datasets(walk_static: str | None):
 
 
 def run_dataset(spec: dict, rescale: bool = True):
-    from humar_jax.data.trc import read_trc_world
-    from humar_jax.ik_run import auto_calibrate, build_model, parse_frame_range, run_ik
+    from humar_jax.io.trc import read_trc_world
+    from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
 
     trc, p, _ = read_trc_world(spec["trc"])
     model = None

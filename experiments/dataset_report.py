@@ -26,15 +26,15 @@ import numpy as np  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from humar_jax import cameras  # noqa: E402
+from humar_jax.camera import model as cameras  # noqa: E402
 from humar_jax.body.dofs import DOF_NAMES, LOWER_BODY, UPPER_BODY  # noqa: E402
-from humar_jax.data.synth import actions as A  # noqa: E402
-from humar_jax.data.synth import noise as N  # noqa: E402
-from humar_jax.data.synth.files import SynthDataset, write_dataset  # noqa: E402
-from humar_jax.data.synth.render import RenderConfig  # noqa: E402
-from humar_jax.data.synth.sessions import SessionConfig  # noqa: E402
-from humar_jax.data.synth.splits import sequence_split  # noqa: E402
-from humar_jax.data.synth.trajectory import FOOT_POINTS  # noqa: E402
+from humar_jax.synth import actions as A  # noqa: E402
+from humar_jax.synth import noise as N  # noqa: E402
+from humar_jax.synth.files import SynthDataset, write_dataset  # noqa: E402
+from humar_jax.synth.render import RenderConfig  # noqa: E402
+from humar_jax.synth.sessions import SessionConfig  # noqa: E402
+from humar_jax.synth.splits import sequence_split  # noqa: E402
+from humar_jax.synth.trajectory import FOOT_POINTS  # noqa: E402
 from humar_jax.paths import cache_dir  # noqa: E402
 from humar_jax.skeletons import HALPE26  # noqa: E402
 
@@ -169,7 +169,7 @@ def noise_stats(ds: SynthDataset, keys) -> dict:
 
 
 def derived_stats(ds: SynthDataset, keys) -> dict:
-    from humar_jax.data.synth.derived import derive_dataset, load_derived
+    from humar_jax.pipeline.derived import derive_dataset, load_derived
 
     t0 = time.perf_counter()
     derive_dataset(ds, keys=keys, progress=True)

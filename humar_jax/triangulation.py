@@ -26,7 +26,7 @@ The error compared is Pose2Sim's: the mean over the subset's views of the Euclid
 between the input pixel and the pinhole reprojection ``P X`` (no distortion, as the DLT).
 
 Optional Gauss-Newton refinement then minimises the confidence-weighted squared reprojection error
-through :func:`humar_jax.cameras.project` (with distortion) against the raw input pixels.
+through :func:`humar_jax.camera.model.project` (with distortion) against the raw input pixels.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.errors import ConfigError
 from humar_jax.precision import full_f32
 
@@ -59,7 +59,7 @@ class TriangulationConfig:
             ``reproj_error_threshold_triangulation``; ``inf`` disables exclusion.
         min_views: fewest views a point may be triangulated from (>= 2); fewer -> NaN, ``valid=False``.
         refine_steps: Gauss-Newton steps on the reprojection error after the DLT (0 = none).
-        undistort: undistort the input pixels (:func:`humar_jax.cameras.undistort_points`) first.
+        undistort: undistort the input pixels (:func:`humar_jax.camera.model.undistort_points`) first.
         max_spread_m: a point farther than this from the median of the frame's valid points is
             invalidated (``inf``: off). Two close cameras cannot catch an epipolar-consistent error
             by reprojection (a left/right swap in one view of a horizontal stereo pair moves the

@@ -3,14 +3,16 @@ exactness, causality, Pose2Sim's own output, NaN handling, bad input, install an
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import require
 
-from humar_jax import augmenter as A
-from humar_jax.augmenter_weights import install_weights, load_installed, onnx_path
+from humar_jax.augmenter import net as A
+from humar_jax.augmenter.weights import install_weights, onnx_path
 from humar_jax.cli import main as cli_main
-from humar_jax.data.trc import read_trc, read_trc_world, world_from_yup, write_trc, yup_from_world
+from humar_jax.conventions import C_WORLD_YUP, world_from_yup, yup_from_world
+from humar_jax.io.trc import read_trc, read_trc_world, write_trc
 from humar_jax.errors import HumarError, MissingWeightsError
 from humar_jax.skeletons import HALPE26
 
@@ -62,15 +64,17 @@ def ort_reference(weights_dir, kp_world, height, mass):
     return world_from_yup(np.concatenate(outs, axis=1))
 
 
-def test_frame_change_matches_trc_helpers():
+def test_yup_world_permutation_is_the_stated_rotation():
+    """Closed form: world +Z (up) is OpenSim's +Y, world +Y (anterior) OpenSim's +X, world +X OpenSim's +Z."""
     rng = np.random.default_rng(0)
     p = rng.normal(size=(5, 7, 3))
-    np.testing.assert_allclose(np.asarray(A.model_from_world(p)), yup_from_world(p), atol=1e-6)
-    np.testing.assert_allclose(np.asarray(A.world_from_model(A.model_from_world(p))), p, atol=1e-6)
-    assert np.isclose(np.linalg.det(A.R_MODEL_WORLD), 1.0)
-    # world up (+Z) is the model's +Y (OpenSim up); world +Y (anterior) is OpenSim +X
-    np.testing.assert_allclose(A.R_MODEL_WORLD @ [0, 0, 1], [0, 1, 0])
-    np.testing.assert_allclose(A.R_MODEL_WORLD @ [0, 1, 0], [1, 0, 0])
+    np.testing.assert_allclose(world_from_yup(yup_from_world(p)), p)
+    np.testing.assert_allclose(np.asarray(yup_from_world(jnp.asarray(p))), yup_from_world(p), atol=1e-6)
+    assert np.isclose(np.linalg.det(C_WORLD_YUP), 1.0)
+    np.testing.assert_allclose(yup_from_world(np.array([0.0, 0.0, 1.0])), [0, 1, 0])
+    np.testing.assert_allclose(yup_from_world(np.array([0.0, 1.0, 0.0])), [1, 0, 0])
+    np.testing.assert_allclose(yup_from_world(np.array([1.0, 0.0, 0.0])), [0, 0, 1])
+    np.testing.assert_allclose(C_WORLD_YUP @ p[0, 0], world_from_yup(p[0, 0]))
 
 
 def test_marker_names_agree_with_pose2sim_and_body_model(shared_data):
@@ -188,7 +192,7 @@ def test_cli_keeps_a_z_up_input_z_up(shared_data, weights_dir, aug, demo_kp, tmp
 
 
 def detect_z(trc) -> bool:
-    from humar_jax.data.trc import detect_up_axis
+    from humar_jax.io.trc import detect_up_axis
 
     return detect_up_axis(trc.names, trc.xyz) == "z"
 
@@ -216,7 +220,7 @@ def test_missing_weights_names_the_install_command(tmp_path, monkeypatch, shared
 def test_install_from_dir_converts_the_same_weights(weights_dir, aug, demo_kp, tmp_path):
     # --from a folder holding v0.3_lower/ and v0.3_upper/ (the installed copy of the wheel's files)
     assert cli_main(["augmenter", "install", "--from", str(weights_dir), "--dir", str(tmp_path / "w")]) == 0
-    again = load_installed(tmp_path / "w")
+    again = A.load_augmenter(tmp_path / "w")
     # the fresh conversion runs like onnxruntime on the ONNX graphs it was converted from
     ours = np.asarray(A.augment_sequence(again, demo_kp[:20], H_DEMO, M_DEMO))
     np.testing.assert_allclose(ours, ort_reference(tmp_path / "w", demo_kp[:20], H_DEMO, M_DEMO), atol=1e-5, rtol=0)
@@ -228,7 +232,7 @@ def test_install_from_dir_converts_the_same_weights(weights_dir, aug, demo_kp, t
 
 
 def test_train_on_real_pairs_loss_decreases(shared_data, tmp_path):
-    from humar_jax import augmenter_train as T
+    from humar_jax.augmenter import train as T
 
     walk = require(shared_data / WALK)
     pairs = T.pairs_from_trc([walk], [walk], H_WALK, M_WALK, marker_names=A.UPPER_RESPONSES)

@@ -17,9 +17,9 @@ from humar_jax.body import topology as topo
 from humar_jax.body.anthropometry import de_leva_lengths_m
 from humar_jax.body.calibration import calibrate_static
 from humar_jax.body.fk import forward_kinematics_jit
-from humar_jax.body.frames import angles_from_markers_jit
+from humar_jax.body.segment_frames import angles_from_markers_jit
 from humar_jax.body.model import default_model, to_numpy
-from humar_jax.data.trc import read_trc_world
+from humar_jax.io.trc import read_trc_world
 from humar_jax.errors import CalibrationError, HumarError
 
 _LIMBS = ("femur_r", "tibia_r", "humerus_r", "forearm_r", "femur_l", "tibia_l", "humerus_l", "forearm_l")

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from humar_jax.body import topology as topo
 from humar_jax.body.dofs import DOF_NAMES, MIRROR_PERMUTATION, dof_index
 from humar_jax.body.fk import forward_kinematics, forward_kinematics_batch, forward_kinematics_jit
-from humar_jax.body.frames import angles_from_markers_jit
+from humar_jax.body.segment_frames import angles_from_markers_jit
 from humar_jax.body.limits import LIMITS_DEG, default_limits_deg
 from humar_jax.body.model import MARKER_NAMES, default_model, to_numpy
 
@@ -234,7 +234,7 @@ def test_body_plot_cli(tmp_path):
     # a static TRC: truncated, in millimetres under a 'm' header, a window outside it
     from humar_jax.body.fk import forward_kinematics_jit, standing_root
     from humar_jax.body.model import MARKER_NAMES, default_model
-    from humar_jax.data.trc import write_trc
+    from humar_jax.io.trc import write_trc
 
     mdl = default_model()
     p = np.asarray(forward_kinematics_jit(mdl, standing_root(mdl), jnp.zeros(22)).markers_world_m)[None].repeat(4, 0)

@@ -17,8 +17,8 @@ from conftest import require
 from humar_jax.body import topology as topo
 from humar_jax.body.calibration import calibrate_static
 from humar_jax.body.dofs import DOF_NAMES
-from humar_jax.body.frames import angles_from_markers_jit
-from humar_jax.data.trc import read_trc_world
+from humar_jax.body.segment_frames import angles_from_markers_jit
+from humar_jax.io.trc import read_trc_world
 
 # ours, OpenSim column, minimum correlation
 _PAIRS = (

@@ -15,8 +15,8 @@ from humar_jax.body import topology as topo
 from humar_jax.body.fk import forward_kinematics_jit, standing_root
 from humar_jax.body.model import default_model
 from humar_jax.body.scaling import rescale_to_trial
-from humar_jax.data.trc import read_trc_world
-from humar_jax.ik_run import build_model, run_ik
+from humar_jax.io.trc import read_trc_world
+from humar_jax.ik.run import build_model, run_ik
 
 NAMES = list(topo.MARKER_NAMES)
 

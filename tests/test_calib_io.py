@@ -12,8 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from humar_jax.calib_io import read_calibration, read_qca, write_calibration_opencv, write_calibration_toml
-from humar_jax.cameras import default_stereo_rig, make_rig, project
+from humar_jax.camera.io import read_calibration, read_qca, write_calibration_opencv, write_calibration_toml
+from humar_jax.camera.model import default_stereo_rig, make_rig, project
 from humar_jax.errors import CalibrationError, InputFileError
 
 from conftest import require
@@ -77,7 +77,7 @@ def test_pose2sim_triangulation_reproduced_with_our_cameras(shared_data, toml_pa
     from the OpenPose detections with our projection matrices ``K [R | t]``, for every keypoint where
     Pose2Sim kept all views: an end-to-end check of our reading of its extrinsics and axes."""
     from humar_jax import skeletons
-    from humar_jax.data.trc import read_trc_world
+    from humar_jax.io.trc import read_trc_world
 
     trial = shared_data / "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
     t, p_world, _ = read_trc_world(require(trial / "pose-3d/S00_P00_T01_BalancingTrial_0-100.trc"))

@@ -9,8 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from humar_jax import cameras
-from humar_jax.cameras import (CameraRig, default_stereo_rig, look_at_camera, make_rig, project,
+from humar_jax.camera import model as cameras
+from humar_jax.camera.model import (CameraRig, default_stereo_rig, look_at_camera, make_rig, project,
                                rotation_from_rodrigues, stack_cameras, undistort_points, validate_rig)
 from humar_jax.errors import CalibrationError
 

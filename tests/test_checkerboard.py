@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from humar_jax.calib_io import read_calibration
-from humar_jax.checkerboard import (Board, IntrinsicsConfig, calibrate_intrinsics, extrinsics_from_board_image,
+from humar_jax.camera.io import read_calibration
+from humar_jax.camera.checkerboard import (Board, IntrinsicsConfig, calibrate_intrinsics, extrinsics_from_board_image,
                                     find_board_corners, list_images, read_correspondences, solve_extrinsics)
 from humar_jax.cli import main
 from humar_jax.errors import CalibrationError, ConfigError, InputFileError
@@ -175,8 +175,8 @@ def test_cli_calibrate_intrinsics_and_extrinsics(shared_data, tmp_path, capsys):
 def test_cli_extrinsics_from_board_images(tmp_path, capsys):
     """`humar calibrate extrinsics --board-images`: each camera's distance to the board centre is the
     rendered truth (frame-independent), the intrinsics are kept, and a missing --corners is refused."""
-    from humar_jax.calib_io import write_calibration_toml
-    from humar_jax.cameras import make_rig
+    from humar_jax.camera.io import write_calibration_toml
+    from humar_jax.camera.model import make_rig
 
     poses = [_pose([2.5, 0.2, -0.3], [-0.1, 0.1, 1.2]), _pose([2.3, -0.3, 0.2], [-0.05, 0.15, 1.0])]
     images = []

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from humar_jax import cli
-from humar_jax.data.mot import read_mot
-from humar_jax.data.trc import read_trc_world
+from humar_jax.io.mot import read_mot
+from humar_jax.io.trc import read_trc_world
 
 
 @pytest.fixture(scope="module")

@@ -14,14 +14,15 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares, lsq_linear
 
-from humar_jax import cli, ik
+from humar_jax import cli
+from humar_jax.ik import solve as ik
 from humar_jax.body.dofs import DOF_NAMES
 from humar_jax.body.fk import forward_kinematics
 from humar_jax.body.model import MARKER_NAMES, default_model
-from humar_jax.data.mot import read_humar_mot
-from humar_jax.data.trc import write_trc
-from humar_jax.ik_run import CHUNK_FRAMES
-from humar_jax.lm import LMConfig, solve_box_lm
+from humar_jax.io.mot import read_humar_mot
+from humar_jax.io.trc import write_trc
+from humar_jax.ik.run import CHUNK_FRAMES
+from humar_jax.ik.lm import LMConfig, solve_box_lm
 
 T = CHUNK_FRAMES  # share the compiled scan with `humar ik` (same shapes)
 CONFIG = ik.default_config()
@@ -130,7 +131,7 @@ def truth(model):
 
 
 def test_analytic_jacobian_equals_autodiff(model, truth):
-    from humar_jax.ik_jacobian import fk_with_jacobians, marker_jacobian_autodiff
+    from humar_jax.ik.jacobian import fk_with_jacobians, marker_jacobian_autodiff
 
     with jax.enable_x64(True):
         m64 = model.astype(jnp.float64)

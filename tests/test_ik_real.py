@@ -15,12 +15,13 @@ import pytest
 from conftest import require
 
 from humar_jax.body import topology as topo
+from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.body.dofs import DOF_NAMES
 from humar_jax.body.fk import forward_kinematics
 from humar_jax.body.model import default_model
-from humar_jax.data.mot import mot_column, read_mot
-from humar_jax.data.trc import read_trc_world
-from humar_jax.ik_run import auto_calibrate, build_model, run_ik
+from humar_jax.io.mot import mot_column, read_mot
+from humar_jax.io.trc import read_trc_world
+from humar_jax.ik.run import auto_calibrate, build_model, run_ik
 
 # ours -> OpenSim column (all positive in flexion / dorsiflexion on both models)
 PAIRS = {f"{a}_{s}": f"{b}_{s}" for s in "rl" for a, b in (
@@ -50,7 +51,7 @@ def test_root_convention_matches_opensim(shared_data):
     state = m.initSystem()
     coords = m.getCoordinateSet()
     body = default_model()
-    C = topo.C_WORLD_GROUND
+    C = C_WORLD_YUP
     rng = np.random.default_rng(0)
     for _ in range(5):
         # within the model's coordinate ranges (OpenSim clamps pelvis_ty to [-1, 2] m)

@@ -7,7 +7,7 @@ import pytest
 from conftest import require
 
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
-from humar_jax.data.mot import MOT_COLUMNS, mot_column, read_humar_mot, read_mot, write_mot
+from humar_jax.io.mot import MOT_COLUMNS, mot_column, read_humar_mot, read_mot, write_mot
 from humar_jax.errors import InputFileError
 
 

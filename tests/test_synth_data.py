@@ -9,13 +9,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.cli import main as cli_main
-from humar_jax.data.synth import noise as N
-from humar_jax.data.synth import sessions as S
-from humar_jax.data.synth import splits, viewpoint
-from humar_jax.data.synth.files import SynthDataset, write_dataset
-from humar_jax.data.synth.render import RenderConfig
+from humar_jax.synth import noise as N
+from humar_jax.synth import sessions as S
+from humar_jax.synth import splits, viewpoint
+from humar_jax.synth.files import SynthDataset, write_dataset
+from humar_jax.synth.render import RenderConfig
 from humar_jax.errors import ConfigError, HumarError, InputFileError
 from humar_jax.skeletons import HALPE26
 
@@ -325,8 +325,8 @@ def test_viewpoint_transforms_are_rigid_and_vmappable():
 
 def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny_dataset, tmp_path):
     """Triangulated JCPs, augmented markers and IK angles from the noisy 2D keypoints, vs truth."""
-    from humar_jax.augmenter import load_augmenter
-    from humar_jax.data.synth.derived import derive_dataset, load_derived
+    from humar_jax.augmenter.net import load_augmenter
+    from humar_jax.pipeline.derived import derive_dataset, load_derived
     from humar_jax.errors import MissingWeightsError
 
     try:
@@ -363,8 +363,8 @@ def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny
 @pytest.mark.parametrize("rig", ["wide", "converging"])
 def test_other_rigs_keep_the_subject_in_view_and_triangulate(rig):
     from humar_jax import triangulation as TRI
-    from humar_jax.data.synth import rigs
-    from humar_jax.data.synth.render import render_trial
+    from humar_jax.synth import rigs
+    from humar_jax.synth.render import render_trial
 
     cfg = S.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=30.0, rate_hz=15.0)
     subj = S.sample_subjects(cfg, 0)[0]

@@ -13,10 +13,10 @@ import pytest
 from humar_jax.body import topology as topo
 from humar_jax.body.fk import forward_kinematics_batch
 from humar_jax.body.model import default_model
-from humar_jax.data.synth import actions as A
-from humar_jax.data.synth import sessions as S
-from humar_jax.data.synth.render import RenderConfig, render_trial
-from humar_jax.data.synth.trajectory import FOOT_POINTS, leg_geometry
+from humar_jax.synth import actions as A
+from humar_jax.synth import sessions as S
+from humar_jax.synth.render import RenderConfig, render_trial
+from humar_jax.synth.trajectory import FOOT_POINTS, leg_geometry
 
 CFG = S.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=150.0, rate_hz=20.0)
 
@@ -161,7 +161,7 @@ def test_gait_curves_match_real_opencap_walking(shared_data):
     from conftest import require
 
     from humar_jax.body.dofs import dof_index
-    from humar_jax.data.synth.motions import gait_pose
+    from humar_jax.synth.motions import gait_pose
 
     path = require(shared_data / "opencap_walk" / "walk.mot")
     lines = path.read_text().splitlines()
@@ -205,7 +205,7 @@ def test_every_frame_has_one_lower_and_one_upper_label(trial):
 
 def test_subject_faces_the_rig_and_stays_at_the_paper_distance(trial):
     """Facing measured on the FK keypoints (hip line), not on the stored heading, vs the rig centre."""
-    from humar_jax.cameras import default_stereo_rig
+    from humar_jax.camera.model import default_stereo_rig
 
     _, _, out, fk = trial
     kp = np.asarray(fk.keypoints_world_m, np.float64)

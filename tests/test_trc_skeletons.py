@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from humar_jax import skeletons
-from humar_jax.data import trc
+from humar_jax.io import trc
 from humar_jax.errors import InputFileError
 
 from conftest import require

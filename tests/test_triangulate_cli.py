@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 
 from conftest import require
-from humar_jax import cameras, skeletons
-from humar_jax.calib_io import write_calibration_toml
+from humar_jax import skeletons
+from humar_jax.camera import model as cameras
+from humar_jax.camera.io import write_calibration_toml
 from humar_jax.cli import main
-from humar_jax.data import openpose_json
-from humar_jax.data.csv_io import KeypointTable, read_keypoints_csv, write_keypoints_csv
-from humar_jax.data.trc import read_trc, read_trc_world
+from humar_jax.io import openpose_json
+from humar_jax.io.csv import KeypointTable, read_keypoints_csv, write_keypoints_csv
+from humar_jax.io.trc import read_trc, read_trc_world
 from humar_jax.errors import InputFileError
 
 N_FRAMES = 12

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import require
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.triangulation import TriangulationConfig, fill_gaps, subset_table, triangulate
 
 N_POINTS = 8  # keypoints per test case: one compiled shape for most tests
@@ -384,7 +384,7 @@ PANOPTIC_CAMERAS = ["00_02", "00_05", "00_07", "00_12", "00_17", "00_22"]
 
 
 def test_panoptic_hd_cameras_2px_noise(shared_data):
-    from humar_jax.calib_io import read_calibration
+    from humar_jax.camera.io import read_calibration
 
     seq = shared_data / "panoptic" / "160906_band2"
     calib = require(seq / "calibration_160906_band2.json")

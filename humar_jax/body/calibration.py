@@ -4,7 +4,7 @@
 
 1. Average the window per marker, ignoring NaN (a marker NaN in every frame is "absent").
 2. Build the ISB frames of every segment from the averaged markers
-   (:mod:`humar_jax.body.frames`). Points that are not markers come from regressions on the
+   (:mod:`humar_jax.body.segment_frames`). Points that are not markers come from regressions on the
    subject's own markers: L5/S1 from the pelvis depth (OpenSim gait-model placement), the hip
    joint centres from the ``RHJC_study``/``LHJC_study`` markers when present, else Harrington
    (2007); the glenohumeral centres 17 % of the biacromial width below the acromion markers
@@ -38,9 +38,10 @@ from humar_jax.body.anthropometry import (
     lumbar_joint_m,
     template,
 )
-from humar_jax.body.frames import frame_y_z, pelvis_frame, relative_angles, segment_frames
+from humar_jax.body.segment_frames import frame_y_z, pelvis_frame, relative_angles, segment_frames
 from humar_jax.body.limits import default_limits_rad
-from humar_jax.body.model import BodyModel, _check_subject, make_model
+from humar_jax.body.model import BodyModel, make_model
+from humar_jax.validate import check_subject
 from humar_jax.errors import CalibrationError
 
 S = topo.SEG
@@ -105,7 +106,7 @@ def calibrate_static(
     Returns:
         A float32 :class:`BodyModel`.
     """
-    _check_subject(height_m, mass_kg)
+    check_subject(height_m, mass_kg)
     d = _mean_window(markers_world_m, marker_names)
     missing = [n for n in _REQUIRED if n not in d]
     if missing:

@@ -19,6 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.body import topology as topo
+from humar_jax.body.rotations import rot_zxy
+from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.body.model import BodyModel
 from humar_jax.precision import full_f32
 
@@ -41,24 +43,6 @@ class FKResult:
     joint_centres_world_m: jax.Array
     markers_world_m: jax.Array
     keypoints_world_m: jax.Array
-
-
-def _rot(axis: int, angle: jax.Array) -> jax.Array:
-    """``(..., 3, 3)`` rotation by ``angle (...)`` about coordinate axis 0 (X), 1 (Y) or 2 (Z)."""
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    o, z = jnp.ones_like(c), jnp.zeros_like(c)
-    if axis == 0:
-        rows = ((o, z, z), (z, c, -s), (z, s, c))
-    elif axis == 1:
-        rows = ((c, z, s), (z, o, z), (-s, z, c))
-    else:
-        rows = ((c, -s, z), (s, c, z), (z, z, o))
-    return jnp.stack([jnp.stack(r, axis=-1) for r in rows], axis=-2)
-
-
-def rot_zxy(a: jax.Array, b: jax.Array, c: jax.Array) -> jax.Array:
-    """``Rz(a) @ Rx(b) @ Ry(c)`` (intrinsic Z-X-Y), broadcasting over leading axes."""
-    return _rot(2, a) @ _rot(0, b) @ _rot(1, c)
 
 
 def pelvis_rotation_ground(root: jax.Array) -> jax.Array:
@@ -98,7 +82,7 @@ def forward_kinematics(model: BodyModel, root: jax.Array, q_rad: jax.Array) -> F
     dtype = jnp.result_type(root.dtype, q_rad.dtype, model.joint_offset_m.dtype, jnp.float32)
     root = root.astype(dtype)
     q_rad = q_rad.astype(dtype)
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype=dtype)
+    C = jnp.asarray(C_WORLD_YUP, dtype=dtype)
     ang = joint_angles(model, q_rad)
     R_joint = rot_zxy(ang[:, 0], ang[:, 1], ang[:, 2])  # (S, 3, 3)
     offset = model.joint_offset_m.astype(dtype)

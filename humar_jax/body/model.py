@@ -5,7 +5,7 @@ changing a limit never recompiles; the topology (segments, parents, rotation seq
 segment each marker is fixed to) is in :mod:`humar_jax.body.topology`.
 
 Segment frames are ISB anatomical frames (``X`` anterior, ``Y`` proximal/superior, ``Z`` right,
-on both sides), built from markers by :mod:`humar_jax.body.frames`; a segment's origin is its
+on both sides), built from markers by :mod:`humar_jax.body.segment_frames`; a segment's origin is its
 proximal joint centre (pelvis: mid-ASIS; torso: L5/S1).
 """
 
@@ -20,7 +20,7 @@ import numpy as np
 from humar_jax.body import topology as topo
 from humar_jax.body.anthropometry import template
 from humar_jax.body.limits import default_limits_rad
-from humar_jax.errors import HumarError
+from humar_jax.validate import check_subject
 
 MARKER_NAMES = topo.MARKER_NAMES
 KEYPOINT_NAMES = topo.KEYPOINT_NAMES
@@ -109,19 +109,12 @@ def make_model(arrays: dict, dtype=jnp.float32) -> BodyModel:
     return BodyModel(**out)
 
 
-def _check_subject(height_m: float, mass_kg: float) -> None:
-    if not (0.5 <= float(height_m) <= 2.6):
-        raise HumarError(f"height {height_m} m is implausible: give the stature in metres (e.g. --height 1.72)")
-    if not (10.0 <= float(mass_kg) <= 300.0):
-        raise HumarError(f"mass {mass_kg} kg is implausible: give the body mass in kilograms (e.g. --mass 70)")
-
-
 def default_model(height_m: float = 1.72, mass_kg: float = 70.0) -> BodyModel:
     """The anthropometric model (de Leva 1996 and regressions, :mod:`~humar_jax.body.anthropometry`).
 
     Float32 arrays; ``model.astype(jnp.float64)`` for float64 work.
     """
-    _check_subject(height_m, mass_kg)
+    check_subject(height_m, mass_kg)
     arrays = template(height_m, mass_kg)
     arrays["q_limits_rad"] = default_limits_rad()
     arrays["height_m"] = np.float64(height_m)

@@ -77,7 +77,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _l5s1(p: np.ndarray, idx: dict[str, int], lumbar_local_m: np.ndarray) -> np.ndarray:
     """``(T, 3)`` L5/S1 from the ASIS/PSIS markers: the pelvis frame of
-    :func:`humar_jax.body.frames.pelvis_frame` (float64 NumPy) and the model's torso offset."""
+    :func:`humar_jax.body.segment_frames.pelvis_frame` (float64 NumPy) and the model's torso offset."""
     ra, la, rp, lp = (p[:, idx[n]] for n in ("r.ASIS_study", "L.ASIS_study", "r.PSIS_study", "L.PSIS_study"))
     o = 0.5 * (ra + la)
     z = _unit(ra - la)

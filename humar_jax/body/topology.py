@@ -123,10 +123,6 @@ BONES: tuple[tuple[str, str], ...] = (
     ("shoulder_r", "elbow_r"), ("elbow_r", "wrist_r"), ("shoulder_l", "elbow_l"), ("elbow_l", "wrist_l"),
 )  # fmt: skip
 
-#: Y-up (OpenSim ground) -> Z-up world: ``world (x, y, z) = ground (z, x, y)``.
-C_WORLD_GROUND = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-
-
 def marker_index(name: str) -> int:
     try:
         return MARKER_NAMES.index(name)

@@ -30,23 +30,24 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from humar_jax import augmenter as A
-    from humar_jax.data.trc import read_trc_world, write_trc
+    from humar_jax.augmenter import net as A
+    from humar_jax.validate import check_subject
+    from humar_jax.io.trc import read_trc_world, write_trc
 
     from humar_jax.errors import ConfigError, InputFileError
 
-    A.check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
+    check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
     if args.window < 0:
         raise ConfigError(f"--window must be 0 (streaming) or a number of frames, got {args.window}")
     if args.model:
-        from humar_jax.augmenter_train import load_trained
+        from humar_jax.augmenter.train import load_trained
 
         aug = load_trained(args.model)
     else:
         aug = A.load_augmenter(args.weights)
     trc, p_world, up = read_trc_world(args.trc, args.up)
     if args.up is not None:
-        from humar_jax.data.trc import detect_up_axis
+        from humar_jax.io.trc import detect_up_axis
 
         guess = detect_up_axis(trc.names, trc.xyz)
         if guess in ("y", "z") and guess != up:

@@ -39,10 +39,11 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run_install(args: argparse.Namespace) -> int:
-    from humar_jax.augmenter_weights import install_weights, load_installed
+    from humar_jax.augmenter.net import load_augmenter
+    from humar_jax.augmenter.weights import install_weights
 
     root = install_weights(args.source, args.dir)
-    aug = load_installed(root)
+    aug = load_augmenter(root)
     print(f"installed the OpenCap v0.3 augmenter in {root} ({len(aug.marker_names)} markers)")
     return 0
 
@@ -50,8 +51,8 @@ def run_install(args: argparse.Namespace) -> int:
 def run_train(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from humar_jax import augmenter as A
-    from humar_jax import augmenter_train as T
+    from humar_jax.augmenter import net as A
+    from humar_jax.augmenter import train as T
     from humar_jax.errors import ConfigError
 
     sets = {"lower": A.LOWER_FEATURES, "upper": A.UPPER_FEATURES}

@@ -51,7 +51,7 @@ def parse_pose(text: str) -> dict[str, float]:
 
 
 def _frames(text: str, n: int) -> slice:
-    from humar_jax.ik_run import parse_frame_range
+    from humar_jax.ik.run import parse_frame_range
 
     return slice(*parse_frame_range(text, n, option="--frames"))
 
@@ -63,7 +63,7 @@ def run_plot(args) -> int:
     from humar_jax.body import topology as topo
     from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
     from humar_jax.body.fk import forward_kinematics_jit, standing_root
-    from humar_jax.body.frames import angles_from_markers
+    from humar_jax.body.segment_frames import angles_from_markers
     from humar_jax.body.model import default_model
     from humar_jax.body.plot import VIEWS, plot_fk
 
@@ -73,7 +73,7 @@ def run_plot(args) -> int:
     observed = None
     if args.static:
         from humar_jax.body.calibration import calibrate_static
-        from humar_jax.data.trc import read_trc_world
+        from humar_jax.io.trc import read_trc_world
 
         trc, p_world, _ = read_trc_world(args.static)
         window = p_world[_frames(args.frames, trc.num_frames)]

@@ -77,7 +77,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def _board(args):
-    from humar_jax.checkerboard import Board
+    from humar_jax.camera.checkerboard import Board
     from humar_jax.errors import ConfigError
 
     if args.corners is None or args.square_mm is None:
@@ -107,9 +107,9 @@ def _print_table(rig, rms=None, file=None) -> None:
 def run_intrinsics(args) -> int:
     import numpy as np
 
-    from humar_jax.calib_io import read_calibration, write_calibration_toml
-    from humar_jax.cameras import make_rig
-    from humar_jax.checkerboard import IntrinsicsConfig, calibrate_intrinsics, list_images
+    from humar_jax.camera.io import read_calibration, write_calibration_toml
+    from humar_jax.camera.model import make_rig
+    from humar_jax.camera.checkerboard import IntrinsicsConfig, calibrate_intrinsics, list_images
     from humar_jax.errors import ConfigError
 
     board = _board(args)
@@ -163,9 +163,9 @@ def run_extrinsics(args) -> int:
 
     import numpy as np
 
-    from humar_jax.calib_io import read_calibration, write_calibration_toml
-    from humar_jax.cameras import make_rig
-    from humar_jax.checkerboard import extrinsics_from_board_image, read_correspondences, solve_extrinsics
+    from humar_jax.camera.io import read_calibration, write_calibration_toml
+    from humar_jax.camera.model import make_rig
+    from humar_jax.camera.checkerboard import extrinsics_from_board_image, read_correspondences, solve_extrinsics
     from humar_jax.errors import ConfigError
 
     base = read_calibration(args.calib, units=args.units)
@@ -198,7 +198,7 @@ def run_extrinsics(args) -> int:
 
 
 def run_convert(args) -> int:
-    from humar_jax.calib_io import read_calibration, write_calibration_opencv, write_calibration_toml
+    from humar_jax.camera.io import read_calibration, write_calibration_opencv, write_calibration_toml
 
     from humar_jax.errors import ConfigError
 
@@ -216,7 +216,7 @@ def run_convert(args) -> int:
 
 
 def run_show(args) -> int:
-    from humar_jax.calib_io import read_calibration
+    from humar_jax.camera.io import read_calibration
 
     _print_table(read_calibration(args.src, units=args.units))
     return 0

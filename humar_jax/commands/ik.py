@@ -36,16 +36,14 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from humar_jax import ik
-    from humar_jax.data.mot import write_mot
-    from humar_jax.data.trc import read_trc_world
+    from humar_jax.ik import solve as ik
+    from humar_jax.io.mot import write_mot
+    from humar_jax.io.trc import read_trc_world
     from humar_jax.errors import ConfigError
-    from humar_jax.ik_run import auto_calibrate, build_model, parse_frame_range, run_ik
+    from humar_jax.validate import check_subject
+    from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
 
-    if not (0.5 < args.height < 2.6):
-        raise ConfigError(f"--height {args.height} m is not a human height (0.5-2.6 m)")
-    if not (10 < args.mass < 300):
-        raise ConfigError(f"--mass {args.mass} kg is not a human mass (10-300 kg)")
+    check_subject(args.height, args.mass)
     config = ik.default_config()
     if args.iterations is not None:
         if args.iterations < 1:

@@ -30,10 +30,10 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from humar_jax.data.synth import noise
-    from humar_jax.data.synth.files import write_dataset
-    from humar_jax.data.synth.render import RenderConfig
-    from humar_jax.data.synth.sessions import SessionConfig
+    from humar_jax.synth import noise
+    from humar_jax.synth.files import write_dataset
+    from humar_jax.synth.render import RenderConfig
+    from humar_jax.synth.sessions import SessionConfig
 
     config = SessionConfig(num_subjects=args.subjects, trials_per_subject=args.trials,
                            trial_duration_s=args.duration_s, rate_hz=args.rate_hz)  # fmt: skip
@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
 def _derive(args: argparse.Namespace, overwrite: bool) -> int:
     import time
 
-    from humar_jax.data.synth.derived import derive_dataset
-    from humar_jax.data.synth.files import SynthDataset
+    from humar_jax.pipeline.derived import derive_dataset
+    from humar_jax.synth.files import SynthDataset
 
     t0 = time.perf_counter()
     out = derive_dataset(SynthDataset(args.out), overwrite=overwrite, progress=not args.no_progress)

@@ -125,9 +125,9 @@ def _quality_warnings(args, rig, valid, used) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from humar_jax import skeletons
-    from humar_jax.calib_io import read_calibration
-    from humar_jax.data import openpose_json
-    from humar_jax.data.trc import write_trc
+    from humar_jax.camera.io import read_calibration
+    from humar_jax.io import openpose_json
+    from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
     from humar_jax.triangulation import TriangulationConfig, fill_gaps
 
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         write_trc(args.out, names, p_out, args.rate, up=args.up, units="m",
                   start_frame=int(seq.frame_numbers[0]) + 1)
         if args.csv:
-            from humar_jax.data.csv_io import KeypointTable, write_keypoints_csv
+            from humar_jax.io.csv import KeypointTable, write_keypoints_csv
 
             frames = seq.frame_numbers + 1
             write_keypoints_csv(args.csv, KeypointTable(

@@ -8,15 +8,15 @@ pelvis coordinates, see ``docs/conventions.md``) and the cost is
   + prior_weight * |x - x_prev|^2                            (small pull towards the last frame)
 
 minimised on the joint-limit box ``model.q_limits_rad`` (the root is free) by the projected
-Levenberg-Marquardt of :mod:`humar_jax.lm` with a fixed iteration budget. The Jacobian is the
-closed-form geometric one of :mod:`humar_jax.ik_jacobian` (tested equal to ``jax.jacfwd`` of the
+Levenberg-Marquardt of :mod:`humar_jax.ik.lm` with a fixed iteration budget. The Jacobian is the
+closed-form geometric one of :mod:`humar_jax.ik.jacobian` (tested equal to ``jax.jacfwd`` of the
 FK, and ~10x cheaper on CPU). A marker that is NaN (missing) gets weight 0 and is
 replaced by 0 before it enters any arithmetic, so it never poisons the state; a frame whose
 solution is not finite keeps the previous state and reports ``converged = False``.
 
 ``solve_sequence`` scans frames with ``lax.scan`` (warm start from the previous solution); vmap it
 over streams (``solve_streams``). ``initial_pose`` finds the first frame from scratch (rigid fit of
-the pelvis markers, then a longer LM run). The NumPy-facing driver is :mod:`humar_jax.ik_run`.
+the pelvis markers, then a longer LM run). The NumPy-facing driver is :mod:`humar_jax.ik.run`.
 """
 
 from __future__ import annotations
@@ -28,12 +28,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.body import topology as topo
+from humar_jax.body.rotations import decompose_zxy
+from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.body.dofs import DOF_NAMES, NUM_DOFS
 from humar_jax.body.fk import forward_kinematics
 from humar_jax.body.model import MARKER_NAMES
-from humar_jax.ik_jacobian import fk_with_jacobians
+from humar_jax.ik.jacobian import fk_with_jacobians
 from humar_jax.precision import full_f32
-from humar_jax.lm import LMConfig, solve_box_lm
+from humar_jax.ik.lm import LMConfig, solve_box_lm
 
 NUM_UNKNOWNS = 6 + NUM_DOFS  # 28
 
@@ -74,7 +76,7 @@ class IKConfig:
         prior_weight: weight of ``|x - x_prev|^2`` (per m^2 / rad^2) against the mean squared
             marker error (m^2): 1e-4 means a 1 rad jump costs as much as a 1 cm marker RMS.
         keypoint_weight: weight of the mean squared keypoint error relative to the markers' (0: off).
-        ftol, gtol: convergence tests of :class:`humar_jax.lm.LMConfig`.
+        ftol, gtol: convergence tests of :class:`humar_jax.ik.lm.LMConfig`.
     """
 
     iterations: int = field(default=8, metadata=dict(static=True))
@@ -252,14 +254,6 @@ def _kabsch(src, dst, w):
     return R, cd - R @ cs
 
 
-def euler_from_R_ground_pelvis(R):
-    """``(tilt, list, rotation)`` of ``R = Rz(tilt) @ Rx(list) @ Ry(rotation)`` (``(3, 3)`` -> ``(3,)``)."""
-    lst = jnp.arcsin(jnp.clip(R[2, 1], -1.0, 1.0))
-    tilt = jnp.arctan2(-R[0, 1], R[1, 1])
-    rot = jnp.arctan2(-R[2, 0], R[2, 2])
-    return jnp.stack([tilt, lst, rot])
-
-
 def _limb_groups():
     """Per limb: ``(dof mask (22,), marker mask (M,))`` for the four limbs (separable given the trunk)."""
     groups = []
@@ -299,10 +293,10 @@ def initial_pose(model, targets_world_m, weights, config: IKConfig = IKConfig())
     w_pel = jnp.where(pel & valid, 1.0, 0.0).astype(dtype)
     w_fit = jnp.where(jnp.sum(w_pel > 0) >= 3, w_pel, jnp.where(valid, 1.0, 0.0).astype(dtype))
     R_world, t_world = _kabsch(neutral, t, w_fit)
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype)  # OpenSim Y-up ground -> world Z-up
+    C = jnp.asarray(C_WORLD_YUP, dtype)  # OpenSim Y-up ground -> world Z-up
     # neutral pelvis: R_world_pelvis = C, origin at 0  ->  new R_world_pelvis = R_world @ C
     R_ground = C.T @ R_world @ C
-    root = jnp.concatenate([C.T @ t_world, euler_from_R_ground_pelvis(R_ground)])
+    root = jnp.concatenate([C.T @ t_world, decompose_zxy(R_ground)])
     lower, upper = _bounds(model, dtype)
     x_start = jnp.clip(jnp.concatenate([root, zero[6:]]), lower, upper)
 

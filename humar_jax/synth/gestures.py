@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from humar_jax.data.synth import actions as A
-from humar_jax.data.synth.motions import IDX, min_jerk, sway
-from humar_jax.data.synth.sessions import TrialPlan
+from humar_jax.synth import actions as A
+from humar_jax.synth.motions import IDX, min_jerk, sway
+from humar_jax.synth.sessions import TrialPlan
 
 IDLE_ARM = (6.0, 9.0, 5.0, 14.0, 80.0)
 

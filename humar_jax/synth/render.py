@@ -13,13 +13,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.body.fk import forward_kinematics_batch
 from humar_jax.body.model import default_model
-from humar_jax.data.synth import noise as N
-from humar_jax.data.synth import rigs
-from humar_jax.data.synth.sessions import SessionConfig, Subject, TrialPlan, label_stream, plan_trial, variant_stream
-from humar_jax.data.synth.trajectory import synthesize
+from humar_jax.synth import noise as N
+from humar_jax.synth import rigs
+from humar_jax.synth.sessions import SessionConfig, Subject, TrialPlan, label_stream, plan_trial, variant_stream
+from humar_jax.synth.trajectory import synthesize
 from humar_jax.skeletons import HALPE26
 
 #: Motion is synthesised at ``rate_hz * factor >= 60 Hz`` and decimated (foot lock, gait phases).

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from humar_jax.conventions import LENGTH_UNITS_M, world_from_yup, yup_from_world
 from humar_jax.errors import InputFileError
 
-_UNIT_SCALE_TO_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 
 # Marker-name fragments used to detect the up axis (upper-body vs foot markers).
 _TOP_HINTS = ("head", "nose", "neck", "c7", "shoulder", "eye", "ear")
@@ -65,18 +65,6 @@ class Trc:
             raise KeyError(f"marker {name!r} not in TRC; it has {', '.join(self.names)}") from None
 
 
-def world_from_yup(p_yup: np.ndarray) -> np.ndarray:
-    """Y-up (OpenSim/Pose2Sim) ``(..., 3)`` -> Z-up world: ``world (x, y, z) = trc (z, x, y)``."""
-    p = np.asarray(p_yup)
-    return np.stack([p[..., 2], p[..., 0], p[..., 1]], axis=-1)
-
-
-def yup_from_world(p_world: np.ndarray) -> np.ndarray:
-    """Z-up world ``(..., 3)`` -> Y-up TRC axes: ``trc (x, y, z) = world (y, z, x)``."""
-    p = np.asarray(p_world)
-    return np.stack([p[..., 1], p[..., 2], p[..., 0]], axis=-1)
-
-
 def _parse_float(cell: str) -> float:
     cell = cell.strip()
     if not cell:
@@ -104,7 +92,7 @@ def read_trc(path: str | Path) -> Trc:
         units = header.get("Units", "m").lower() or "m"
     except (KeyError, ValueError) as exc:
         raise InputFileError(f"{path}: malformed TRC header line 3 ({exc!s})") from None
-    if units not in _UNIT_SCALE_TO_M:
+    if units not in LENGTH_UNITS_M:
         raise InputFileError(f"{path}: unknown TRC units {units!r} (expected m, mm or cm)")
     name_cells = lines[3].split("\t")[2:]
     names = tuple(c.strip() for c in name_cells if c.strip())
@@ -171,7 +159,7 @@ def read_trc_world(path: str | Path, up: str | None = None) -> tuple[Trc, np.nda
         up: the file's up axis, ``"y"`` (OpenSim/Pose2Sim/OpenCap) or ``"z"``; detected when ``None``.
     """
     trc = read_trc(path)
-    xyz_m = trc.xyz * _UNIT_SCALE_TO_M[trc.units]
+    xyz_m = trc.xyz * LENGTH_UNITS_M[trc.units]
     if up is None:
         up = detect_up_axis(trc.names, xyz_m)
         if up is None:
@@ -215,10 +203,10 @@ def write_trc(
         raise ValueError(f"p_world_m must be (frames, {len(names)}, 3), got {p.shape}")
     if rate_hz <= 0:
         raise ValueError(f"rate_hz must be positive, got {rate_hz}")
-    if up not in ("y", "z") or units not in _UNIT_SCALE_TO_M:
-        raise ValueError(f"up must be 'y' or 'z' and units one of {', '.join(_UNIT_SCALE_TO_M)}; got {up!r}, {units!r}")
+    if up not in ("y", "z") or units not in LENGTH_UNITS_M:
+        raise ValueError(f"up must be 'y' or 'z' and units one of {', '.join(LENGTH_UNITS_M)}; got {up!r}, {units!r}")
     xyz = yup_from_world(p) if up == "y" else p
-    xyz = xyz / _UNIT_SCALE_TO_M[units]
+    xyz = xyz / LENGTH_UNITS_M[units]
     n_frames, n_markers = p.shape[:2]
     out = [
         f"PathFileType\t4\t(X/Y/Z)\t{path.name}",

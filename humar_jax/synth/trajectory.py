@@ -27,10 +27,11 @@ from scipy.spatial.transform import Rotation
 from humar_jax.body import topology as topo
 from humar_jax.body.fk import forward_kinematics_batch
 from humar_jax.body.model import BodyModel
-from humar_jax.data.synth import actions as A
-from humar_jax.data.synth.gestures import compose, upper_body
-from humar_jax.data.synth.motions import LegGeometry, lower_body
-from humar_jax.data.synth.sessions import TrialPlan, label_stream
+from humar_jax.conventions import EULER_ORDER
+from humar_jax.synth import actions as A
+from humar_jax.synth.gestures import compose, upper_body
+from humar_jax.synth.motions import LegGeometry, lower_body
+from humar_jax.synth.sessions import TrialPlan, label_stream
 from humar_jax.skeletons import HALPE26
 
 FOOT_POINTS = {
@@ -107,10 +108,10 @@ def synthesize(plan: TrialPlan, model: BodyModel, time_s: np.ndarray, rng: np.ra
     psi, pos = _steer(plan, rng, dt, walk_w, may_turn, f_xy_prev, f_xy, w)
     height = -np.min(f_z, axis=-1)
     # root in OpenSim coordinates: R_ground = Ry(psi) Rz(tilt) Rx(list) Ry(rot); t_ground = (y, z, x)_world
-    R_local = Rotation.from_euler("ZXY", pel)
+    R_local = Rotation.from_euler(EULER_ORDER, pel)
     R = Rotation.from_euler("Y", psi[:, None]) * R_local
     root = np.zeros((T, 6))
-    root[:, 3:] = R.as_euler("ZXY")
+    root[:, 3:] = R.as_euler(EULER_ORDER)
     root[:, 0], root[:, 1], root[:, 2] = pos[:, 1], height, pos[:, 0]
     upper = label_stream(plan.upper, time_s)
     return TrialMotion(time_s, q, root, lower, upper)

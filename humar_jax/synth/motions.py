@@ -21,8 +21,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from humar_jax.body.dofs import DOF_NAMES
-from humar_jax.data.synth import actions as A
-from humar_jax.data.synth.sessions import TrialPlan
+from humar_jax.synth import actions as A
+from humar_jax.synth.sessions import TrialPlan
 
 IDX = {n: i for i, n in enumerate(DOF_NAMES)}
 ARM = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion", "forearm_pronation")

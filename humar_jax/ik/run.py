@@ -3,7 +3,7 @@
 ``run_ik`` maps a TRC's columns onto the model's markers (``MARKER_NAMES``, OpenCap ``_study``
 names) and, if present, Halpe26 keypoints; builds the subject (``calibrate_static`` on a static
 frame range, else ``default_model(height, mass)``); solves frame 0 from scratch
-(:func:`humar_jax.ik.initial_pose`) and the rest warm-started in fixed-size chunks of a jitted
+(:func:`humar_jax.ik.solve.initial_pose`) and the rest warm-started in fixed-size chunks of a jitted
 ``lax.scan`` (one compile whatever the length; a progress bar between chunks).
 """
 
@@ -179,13 +179,13 @@ def run_ik(
         time_s: ``(T,)``.
         static: frame range ``(start, stop)`` of a standing pose to calibrate on; ``None`` to
             scale the model from height and mass.
-        config: :class:`humar_jax.ik.IKConfig` (default ``default_config()``).
+        config: :class:`humar_jax.ik.solve.IKConfig` (default ``default_config()``).
         weights: ``(M,)`` marker weights (default OpenCap's).
         model: a ready BodyModel (skips calibration).
         rescale: scale the model's segments to this trial's median marker distances first
             (:func:`humar_jax.body.scaling.rescale_to_trial`; a no-op when they already agree).
     """
-    from humar_jax import ik
+    from humar_jax.ik import solve as ik
 
     p = np.asarray(p_world_m, dtype=np.float64)
     if p.ndim != 3 or p.shape[-1] != 3 or p.shape[1] != len(names):
@@ -261,7 +261,7 @@ def run_ik(
 
 def ik_trc(trc_path: str | Path, up: str | None = None, **kwargs) -> IKRun:
     """:func:`run_ik` on a TRC file (Y-up or Z-up; detected when ``up`` is None)."""
-    from humar_jax.data.trc import read_trc_world
+    from humar_jax.io.trc import read_trc_world
 
     trc, p_world, _ = read_trc_world(trc_path, up=up)
     return run_ik(p_world, trc.names, trc.time_s, **kwargs)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from humar_jax.data.synth import actions as A
+from humar_jax.synth import actions as A
 from humar_jax.errors import ConfigError
 
 

@@ -33,6 +33,8 @@ import jax
 import jax.numpy as jnp
 
 from humar_jax.body import topology as topo
+from humar_jax.body.rotations import decompose_zxy
+from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.body.model import BodyModel
 from humar_jax.precision import full_f32
 
@@ -148,31 +150,10 @@ def segment_frames(markers_world_m: jax.Array, model: BodyModel) -> tuple[jax.Ar
     return jnp.stack(R, axis=-3), jnp.stack(o, axis=-2)
 
 
-def _atan2(y: jax.Array, x: jax.Array) -> jax.Array:
-    """``arctan2`` with a finite gradient at ``(0, 0)`` (double ``where``)."""
-    ok = x * x + y * y > _EPS
-    return jnp.where(ok, jnp.arctan2(jnp.where(ok, y, 0.0), jnp.where(ok, x, 1.0)), 0.0)
-
-
-def decompose_zxy(R: jax.Array) -> jax.Array:
-    """``(..., 3)`` angles ``(a, b, c)`` with ``R = Rz(a) Rx(b) Ry(c)``; ``b`` in [-pi/2, pi/2].
-
-    At the singularity (``|b| = pi/2``, where only ``a +- c`` is defined) it returns ``c = 0``.
-    Gradients stay finite everywhere.
-    """
-    cb2 = R[..., 2, 0] ** 2 + R[..., 2, 2] ** 2
-    regular = cb2 > _EPS
-    b = jnp.where(regular, jnp.arctan2(R[..., 2, 1], jnp.sqrt(jnp.where(regular, cb2, 1.0))),
-                  jnp.where(R[..., 2, 1] >= 0, 0.5, -0.5) * jnp.pi)
-    a = jnp.where(regular, _atan2(-R[..., 0, 1], R[..., 1, 1]), _atan2(R[..., 1, 0], R[..., 0, 0]))
-    c = jnp.where(regular, _atan2(-R[..., 2, 0], R[..., 2, 2]), 0.0)
-    return jnp.stack([a, b, c], axis=-1)
-
-
 def relative_angles(R_world_segment: jax.Array) -> jax.Array:
     """``(..., S, 3)`` Z-X-Y angles of every segment relative to its parent (row 0: the pelvis in
     the OpenSim ground frame)."""
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype=R_world_segment.dtype)
+    C = jnp.asarray(C_WORLD_YUP, dtype=R_world_segment.dtype)
     parents = list(topo.SEGMENT_PARENTS)
     R_par = jnp.concatenate(
         [jnp.broadcast_to(C, R_world_segment[..., :1, :, :].shape), R_world_segment[..., parents[1:], :, :]], axis=-3
@@ -200,7 +181,7 @@ def angles_from_frames(
     abduction past 90 deg).
     """
     ang = relative_angles(R_world_segment)  # (..., S, 3)
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype=origin_world_m.dtype)
+    C = jnp.asarray(C_WORLD_YUP, dtype=origin_world_m.dtype)
     t_ground = jnp.einsum("ji,...j->...i", C, origin_world_m[..., 0, :])
     root = jnp.concatenate([t_ground, ang[..., 0, :]], axis=-1)
     alt = jnp.stack(

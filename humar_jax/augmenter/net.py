@@ -10,8 +10,8 @@ The network is OpenCap's (Falisse et al.), as shipped with Pose2Sim: two indepen
 Per frame and part, the input vector is ``[(kp - mid_hip) / height (3F values), height_m,
 mass_kg]``, z-scored with the part's ``mean``/``std``; the output is ``marker = y * height +
 mid_hip``, with ``mid_hip = (RHip + LHip) / 2``. These statistics live in OpenSim's Y-up frame;
-:func:`model_from_world` / :func:`world_from_model` are the one place where the Z-up world is
-turned into it and back.
+:func:`humar_jax.conventions.yup_from_world` / ``world_from_yup`` turn the Z-up world into it and
+back.
 
 The LSTM is causal, so the library runs it **streaming**: :func:`init_state` and :func:`step`
 carry every layer's ``(h, c)`` from frame to frame, exactly equal to running the whole sequence
@@ -22,7 +22,7 @@ A frame whose keypoints (or height/mass) are not finite is *flagged*: that part'
 for the frame and its LSTM state is held unchanged, so the next valid frame continues from the
 last valid one (the state is never poisoned by NaN).
 
-Weights are installed once with ``humar augmenter install`` (:mod:`humar_jax.augmenter_weights`)
+Weights are installed once with ``humar augmenter install`` (:mod:`humar_jax.augmenter.weights`)
 and loaded with :func:`load_augmenter`.
 """
 
@@ -37,61 +37,28 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax.data.trc import world_from_yup, yup_from_world
+from humar_jax.conventions import world_from_yup, yup_from_world
 from humar_jax.errors import HumarError
+from humar_jax.validate import check_subject
 from humar_jax.skeletons import HALPE26
 from humar_jax.precision import full_f32
 
-MODEL_VERSION = "v0.3"
-HIDDEN = 128
-
-LOWER_FEATURES: tuple[str, ...] = (
-    "Neck", "RShoulder", "LShoulder", "RHip", "LHip", "RKnee", "LKnee",
-    "RAnkle", "LAnkle", "RHeel", "LHeel", "RSmallToe", "LSmallToe", "RBigToe", "LBigToe",
-)  # fmt: skip
-LOWER_RESPONSES: tuple[str, ...] = (
-    "r.ASIS_study", "L.ASIS_study", "r.PSIS_study", "L.PSIS_study",
-    "r_knee_study", "r_mknee_study", "r_ankle_study", "r_mankle_study",
-    "r_toe_study", "r_5meta_study", "r_calc_study",
-    "L_knee_study", "L_mknee_study", "L_ankle_study", "L_mankle_study",
-    "L_toe_study", "L_calc_study", "L_5meta_study",
-    "r_shoulder_study", "L_shoulder_study", "C7_study",
-    "r_thigh1_study", "r_thigh2_study", "r_thigh3_study",
-    "L_thigh1_study", "L_thigh2_study", "L_thigh3_study",
-    "r_sh1_study", "r_sh2_study", "r_sh3_study", "L_sh1_study", "L_sh2_study", "L_sh3_study",
-    "RHJC_study", "LHJC_study",
-)  # fmt: skip
-UPPER_FEATURES: tuple[str, ...] = ("Neck", "RShoulder", "LShoulder", "RElbow", "LElbow", "RWrist", "LWrist")
-UPPER_RESPONSES: tuple[str, ...] = (
-    "r_lelbow_study", "r_melbow_study", "r_lwrist_study", "r_mwrist_study",
-    "L_lelbow_study", "L_melbow_study", "L_lwrist_study", "L_mwrist_study",
-)  # fmt: skip
-#: The 43 augmented markers, in output order (lower then upper), as in Pose2Sim's ``*_LSTM.trc``.
-AUGMENTED_MARKERS: tuple[str, ...] = LOWER_RESPONSES + UPPER_RESPONSES
-LOWER_LAYERS = 4
-UPPER_LAYERS = 5
-
-# Plausible subject sizes; outside them the value is almost surely in the wrong unit.
-HEIGHT_RANGE_M = (0.5, 2.6)
-MASS_RANGE_KG = (10.0, 300.0)
-
-# Rotation taking world (Z-up) coordinates to the model's Y-up frame, derived from the TRC helpers
-# so that the augmenter and the TRC reader/writer can never disagree: p_model = R @ p_world.
-R_MODEL_WORLD = np.asarray(yup_from_world(np.eye(3)), dtype=np.float64).T
-assert np.allclose(R_MODEL_WORLD.T, np.asarray(world_from_yup(np.eye(3))).T)
+from humar_jax.augmenter.spec import (  # noqa: F401  (re-exported: the net's public names)
+    AUGMENTED_MARKERS,
+    HIDDEN,
+    LOWER_FEATURES,
+    LOWER_LAYERS,
+    LOWER_RESPONSES,
+    MODEL_VERSION,
+    PART_SPECS,
+    UPPER_FEATURES,
+    UPPER_LAYERS,
+    UPPER_RESPONSES,
+)
+from humar_jax.augmenter.weights import read_installed
 
 _RHIP = HALPE26.index("RHip")
 _LHIP = HALPE26.index("LHip")
-
-
-def model_from_world(p_world_m: jax.Array) -> jax.Array:
-    """World Z-up ``(..., 3)`` -> the augmenter's Y-up (OpenSim) frame, ``(..., 3)``."""
-    return jnp.asarray(p_world_m) @ jnp.asarray(R_MODEL_WORLD.T, dtype=jnp.result_type(p_world_m, jnp.float32))
-
-
-def world_from_model(p_model_m: jax.Array) -> jax.Array:
-    """The augmenter's Y-up frame ``(..., 3)`` -> world Z-up, ``(..., 3)`` (inverse of :func:`model_from_world`)."""
-    return jnp.asarray(p_model_m) @ jnp.asarray(R_MODEL_WORLD, dtype=jnp.result_type(p_model_m, jnp.float32))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -208,9 +175,20 @@ def load_augmenter(weights_dir: str | Path | None = None) -> Augmenter:
     Raises:
         MissingWeightsError: naming ``humar augmenter install`` when they are not there.
     """
-    from humar_jax.augmenter_weights import load_installed
-
-    return load_installed(weights_dir)
+    root, arrays = read_installed(weights_dir)
+    parts = tuple(
+        AugmenterPart(
+            params={k: {kk: jnp.asarray(vv) for kk, vv in v.items()} for k, v in params.items()},
+            mean=jnp.asarray(mean, jnp.float32),
+            std=jnp.asarray(std, jnp.float32),
+            name=part,
+            feature_names=PART_SPECS[part][0],
+            response_names=PART_SPECS[part][1],
+            num_layers=PART_SPECS[part][2],
+        )
+        for part, (params, mean, std) in arrays.items()
+    )
+    return Augmenter(parts=parts, source=str(root))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -263,7 +241,7 @@ def _step_kernel(aug: Augmenter, state, kp_world_m, height_m, mass_kg):
     batch = kp_world_m.shape[:-2]
     height_m = jnp.broadcast_to(height_m, batch)
     mass_kg = jnp.broadcast_to(mass_kg, batch)
-    kp = model_from_world(kp_world_m)
+    kp = yup_from_world(kp_world_m)
     mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
     new_state, outs, flags = [], [], []
     for part, carry in zip(aug.parts, state):
@@ -271,7 +249,7 @@ def _step_kernel(aug: Augmenter, state, kp_world_m, height_m, mass_kg):
         new_state.append(c)
         outs.append(m)
         flags.append(v)
-    markers_world = world_from_model(jnp.concatenate(outs, axis=-2))
+    markers_world = world_from_yup(jnp.concatenate(outs, axis=-2))
     return tuple(new_state), markers_world, jnp.stack(flags, axis=-1)
 
 
@@ -316,30 +294,6 @@ def _windowed_jit(aug, kp_seq_world_m, height_m, mass_kg, window: int):
 # ----------------------------------------------------------------------------------------------
 # Public API
 # ----------------------------------------------------------------------------------------------
-
-
-def check_subject(height_m, mass_kg) -> None:
-    """Refuse heights/masses in the wrong unit (e.g. 172 cm passed as metres) with a clear message.
-
-    Only checks concrete values; traced values (inside ``jit``) pass through.
-    """
-    for value, (lo, hi), what, hint in (
-        (height_m, HEIGHT_RANGE_M, "height", "metres: 1.72, not 172 (cm) or 1720 (mm)"),
-        (mass_kg, MASS_RANGE_KG, "mass", "kilograms, e.g. 70"),
-    ):
-        if isinstance(value, (int, float)):  # the common case, kept cheap for the per-frame step
-            if lo <= value <= hi:
-                continue
-            v = np.asarray(value, dtype=float)
-        elif isinstance(value, jax.core.Tracer):
-            continue
-        else:
-            v = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(v)):
-            raise HumarError(f"subject {what} must be a finite number, got {value!r}")
-        if np.any(v < lo) or np.any(v > hi):
-            bad = v[(v < lo) | (v > hi)].ravel()[0]
-            raise HumarError(f"subject {what} {bad:g} is outside [{lo:g}, {hi:g}]: give it in {hint}")
 
 
 #: Plausible ratio of the median mid-hip -> Neck distance to the subject's height (about 0.3 for

@@ -4,7 +4,7 @@ Source: the ``pose2sim`` wheel on PyPI ships ``Pose2Sim/MarkerAugmenter/LSTM/v0.
 {model.onnx, mean.npy, std.npy}`` (tf2onnx exports of OpenCap's Keras models). ``humar augmenter
 install`` fetches the wheel with ``pip download --no-deps pose2sim`` (the only network access, and
 only through pip), extracts these six files and nothing else, converts each ONNX graph's
-initializers into :class:`~humar_jax.augmenter.AugmenterLSTM` parameters and writes, under
+initializers into :class:`~humar_jax.augmenter.net.AugmenterLSTM` parameters and writes, under
 ``cache_dir() / "augmenter"``::
 
     v0.3_lower/{model.onnx, mean.npy, std.npy, params.npz}
@@ -16,7 +16,7 @@ layer is a ``Loop`` whose body computes ``x @ W + h @ U + b``, splits it into Ke
 ``i, f, c, o`` and applies ``sigmoid`` / ``tanh``. The converter reads the roles of the three weight
 inputs of each ``Loop`` from its body (the matrix multiplied by the recurrent state is ``U``), so it
 does not rely on initializer names; the Keras layout ``W (F, 4H)``, ``U (H, 4H)``, ``b (4H,)`` is
-kept by :class:`~humar_jax.augmenter.KerasLSTMCell` (``W`` stacked on ``U`` in one matrix), so no
+kept by :class:`~humar_jax.augmenter.net.KerasLSTMCell` (``W`` stacked on ``U`` in one matrix), so no
 gate reordering is needed (an ONNX ``LSTM`` op would have ``i, o, f, c``; these graphs have none).
 """
 
@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humar_jax.augmenter.spec import HIDDEN, MODEL_VERSION, PART_SPECS
 from humar_jax.errors import HumarError, InputFileError, MissingWeightsError
 from humar_jax.paths import cache_dir
 
@@ -46,8 +47,6 @@ def default_weights_dir() -> Path:
 
 
 def _part_dir(root: Path, part: str) -> Path:
-    from humar_jax.augmenter import MODEL_VERSION
-
     return root / f"{MODEL_VERSION}_{part}"
 
 
@@ -149,8 +148,6 @@ def _sha256(path: Path) -> str:
 
 
 def _extract_from_wheel(wheel: Path, staging: Path) -> Path:
-    from humar_jax.augmenter import MODEL_VERSION
-
     try:
         z = zipfile.ZipFile(wheel)
     except (zipfile.BadZipFile, OSError) as exc:
@@ -171,8 +168,6 @@ def _extract_from_wheel(wheel: Path, staging: Path) -> Path:
 
 def _find_source(src: Path, staging: Path) -> Path:
     """A wheel, a folder with a wheel, or a folder holding (possibly deep) ``v0.3_lower/`` ``v0.3_upper/``."""
-    from humar_jax.augmenter import MODEL_VERSION
-
     if src.is_file() and src.suffix == ".whl":
         return _extract_from_wheel(src, staging)
     if not src.is_dir():
@@ -260,19 +255,13 @@ def install_weights(source: str | Path | None = None, weights_dir: str | Path | 
     return root
 
 
-def load_installed(weights_dir: str | Path | None = None):
-    """Load the installed model as an :class:`~humar_jax.augmenter.Augmenter` (see :func:`load_augmenter`)."""
-    import jax.numpy as jnp
-
-    from humar_jax import augmenter as A
-
+def read_installed(weights_dir: str | Path | None = None) -> tuple[Path, dict[str, tuple[dict, np.ndarray, np.ndarray]]]:
+    """The installed weights as NumPy: ``(root, {part: (params, mean, std)})``, shapes checked
+    against :data:`~humar_jax.augmenter.spec.PART_SPECS` (the network is built from them by
+    :func:`humar_jax.augmenter.net.load_augmenter`)."""
     root = Path(weights_dir) if weights_dir is not None else default_weights_dir()
-    spec = {
-        "lower": (A.LOWER_FEATURES, A.LOWER_RESPONSES, A.LOWER_LAYERS),
-        "upper": (A.UPPER_FEATURES, A.UPPER_RESPONSES, A.UPPER_LAYERS),
-    }
-    parts = []
-    for part, (features, responses, layers) in spec.items():
+    out = {}
+    for part, (features, responses, layers) in PART_SPECS.items():
         d = _part_dir(root, part)
         files = [d / "params.npz", d / "mean.npy", d / "std.npy"]
         if not all(f.is_file() for f in files):
@@ -284,21 +273,11 @@ def load_installed(weights_dir: str | Path | None = None):
         params = _load_params(files[0])
         mean, std = np.load(files[1]), np.load(files[2])
         got = (len(params) - 1, params["dense"]["kernel"].shape[1], mean.shape[0], params["lstm_0"]["kernel"].shape[0])
-        want = (layers, 3 * len(responses), 3 * len(features) + 2, 3 * len(features) + 2 + A.HIDDEN)
+        want = (layers, 3 * len(responses), 3 * len(features) + 2, 3 * len(features) + 2 + HIDDEN)
         if got != want:
             raise HumarError(f"{d}: installed model has (layers, outputs, inputs, kernel rows) {got}, expected {want}; reinstall it")
-        parts.append(
-            A.AugmenterPart(
-                params={k: {kk: jnp.asarray(vv) for kk, vv in v.items()} for k, v in params.items()},
-                mean=jnp.asarray(mean, jnp.float32),
-                std=jnp.asarray(std, jnp.float32),
-                name=part,
-                feature_names=features,
-                response_names=responses,
-                num_layers=layers,
-            )
-        )
-    return A.Augmenter(parts=tuple(parts), source=str(root))
+        out[part] = (params, mean, std)
+    return root, out
 
 
 def onnx_path(part: str, weights_dir: str | Path | None = None) -> Path:

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.body import topology as topo
+from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.body.fk import FKResult, forward_kinematics, joint_angles
 from humar_jax.precision import full_f32
 
@@ -50,7 +51,7 @@ def _slot_axes(model, fk: FKResult, root, q_rad):
     dtype = fk.R_world_segment.dtype
     R = fk.R_world_segment
     parents = np.array([max(p, 0) for p in topo.SEGMENT_PARENTS])
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype)
+    C = jnp.asarray(C_WORLD_YUP, dtype)
     R_par = R[parents].at[0].set(C)  # (S, 3, 3)
     ang = joint_angles(model, q_rad)  # (S, 3), row 0 unused
     first = ang[:, 0].at[0].set(root[3])
@@ -75,7 +76,7 @@ def point_jacobian(model, fk: FKResult, root, q_rad, points_world_m, point_segme
     flat = cross.reshape(n, S * 3, 3)
     J_q = jnp.einsum("nkc,kd->ncd", flat, jnp.asarray(_SEL, dtype))  # (N, 3, 22)
     J_rot = jnp.transpose(cross[:, 0], (0, 2, 1))  # (N, 3, 3 root rotations)
-    C = jnp.asarray(topo.C_WORLD_GROUND, dtype)
+    C = jnp.asarray(C_WORLD_YUP, dtype)
     J_t = jnp.broadcast_to(C, (n, 3, 3))
     return jnp.concatenate([J_t, J_rot, J_q], axis=-1)
 

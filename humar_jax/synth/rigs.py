@@ -1,5 +1,5 @@
 """Camera rigs for HUMAR-S: the paper's stereo pair and variants (wide baseline, converging axes,
-a pair carried by a mobile robot). A rig is either static (:class:`~humar_jax.cameras.CameraRig`)
+a pair carried by a mobile robot). A rig is either static (:class:`~humar_jax.camera.model.CameraRig`)
 or, for the moving variant, per-frame extrinsics ``R_cam_world (T, V, 3, 3)``, ``t (T, V, 3)``.
 """
 
@@ -10,7 +10,7 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax import cameras
+from humar_jax.camera import model as cameras
 from humar_jax.errors import ConfigError
 
 RIG_KINDS = ("default", "wide", "converging", "moving")

@@ -1,4 +1,4 @@
-"""Calibration files -> :class:`~humar_jax.cameras.CameraRig`, and back.
+"""Calibration files -> :class:`~humar_jax.camera.model.CameraRig`, and back.
 
 Formats read by :func:`read_calibration` (chosen by the file name):
 
@@ -19,7 +19,7 @@ Formats read by :func:`read_calibration` (chosen by the file name):
 Units: lengths must be metres. ``units=None`` refuses a calibration whose cameras are more than
 :data:`MAX_CAMERA_DISTANCE_M` from the world origin (almost surely millimetres) and says to pass
 ``--units mm``; ``units="mm"`` / ``"cm"`` convert, ``units="m"`` accepts the file as metres without
-the check. Every rig is checked by :func:`~humar_jax.cameras.validate_rig` (a non-rotation is refused).
+the check. Every rig is checked by :func:`~humar_jax.camera.model.validate_rig` (a non-rotation is refused).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from humar_jax.cameras import CameraRig, make_rig, validate_rig
+from humar_jax.camera.model import CameraRig, make_rig, validate_rig
 from humar_jax.errors import CalibrationError, InputFileError
 
 #: A camera farther than this from the world origin means the file is not in metres.

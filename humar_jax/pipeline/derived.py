@@ -4,9 +4,9 @@ noisy 2D keypoints, and cached next to the dataset:
 * ``jcp_tri_m (T, 26, 3)``: triangulated Halpe-26 keypoints (:func:`humar_jax.triangulation.triangulate`,
   confidence-weighted DLT; gaps up to ``fill_max_gap_s`` interpolated as Pose2Sim does);
 * ``markers_aug_m (T, 43, 3)``: the LSTM marker augmenter's markers
-  (:func:`humar_jax.augmenter.augment_sequence`, causal);
+  (:func:`humar_jax.augmenter.net.augment_sequence`, causal);
 * ``ik_q_rad (T, 22)``, ``ik_root (T, 6)``, ``ik_rms_m (T,)``: inverse kinematics
-  (:func:`humar_jax.ik_run.run_ik`) on the augmented markers, the model calibrated on the first
+  (:func:`humar_jax.ik.run.run_ik`) on the augmented markers, the model calibrated on the first
   ``static_s`` seconds (the subject stands idle before the first cue, as the paper calibrates on
   the first pose).
 
@@ -30,7 +30,7 @@ import numpy as np
 
 from humar_jax import triangulation as TRI
 from humar_jax.body.model import MARKER_NAMES
-from humar_jax.data.synth.rigs import per_frame_rig
+from humar_jax.synth.rigs import per_frame_rig
 from humar_jax.errors import InputFileError
 
 DERIVED_VERSION = 1
@@ -65,8 +65,8 @@ def triangulate_trial(trial: dict, rig, config: DerivedConfig) -> tuple[np.ndarr
 
 
 def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) -> dict[str, np.ndarray]:
-    from humar_jax.augmenter import augment_sequence
-    from humar_jax.ik_run import run_ik
+    from humar_jax.augmenter.net import augment_sequence
+    from humar_jax.ik.run import run_ik
 
     jcp, valid = triangulate_trial(trial, rig, config)
     h, m = float(subject["height_m"]), float(subject["mass_kg"])
@@ -86,7 +86,7 @@ def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) ->
 def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = False, progress: bool = True,
                    keys=None) -> Path:
     """Compute (or reuse the cached) derived inputs of every trial of ``ds`` (a SynthDataset)."""
-    from humar_jax.augmenter import load_augmenter
+    from humar_jax.augmenter.net import load_augmenter
 
     config = config or default_config()
     aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
@@ -140,7 +140,7 @@ def _plain(x):
 
 def load_derived(ds, subject: int, trial: int) -> dict[str, np.ndarray]:
     """The cached derived arrays of one trial (run :func:`derive_dataset` first)."""
-    from humar_jax.data.synth.files import load_npz
+    from humar_jax.synth.files import load_npz
 
     path = ds.root / "derived" / f"s{subject:02d}_t{trial:02d}.npz"
     todo = f"compute the derived inputs with `humar synth --out {ds.root} --derived-only`"

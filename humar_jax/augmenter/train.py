@@ -3,14 +3,14 @@
 A lab with its own marker set records keypoints (e.g. triangulated from video) together with its
 markers (e.g. from motion capture), as two TRCs per trial (or one TRC holding both, as OpenCap's
 ``*_PostAugmentation`` files do). :func:`pairs_from_trc` reads them; :func:`train` fits one
-:class:`~humar_jax.augmenter.AugmenterPart` (stacked LSTMs + dense, Keras layout) with the same
+:class:`~humar_jax.augmenter.net.AugmenterPart` (stacked LSTMs + dense, Keras layout) with the same
 input/output normalisation as OpenCap's models: inputs ``[(kp - mid_hip)/height, height, mass]``
 z-scored with statistics of the training split, outputs ``(marker - mid_hip)/height``; the loss is
 the mean squared error of those outputs (NaN targets masked). Training draws random windows of
 ``config.window`` frames from the training split; validation runs each validation segment whole,
 from a zero state, exactly as streaming inference does. The best validation checkpoint is kept
 (flax serialization + a JSON description) and can be used wherever the installed model is:
-``load_trained(path)`` returns an :class:`~humar_jax.augmenter.Augmenter`.
+``load_trained(path)`` returns an :class:`~humar_jax.augmenter.net.Augmenter`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,10 @@ import numpy as np
 import optax
 from flax import serialization
 
-from humar_jax import augmenter as A
-from humar_jax.data.trc import read_trc_world
+from humar_jax.augmenter import net as A
+from humar_jax.conventions import yup_from_world
+from humar_jax.validate import check_subject
+from humar_jax.io.trc import read_trc_world
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
 from humar_jax.precision import full_f32
@@ -84,7 +86,7 @@ def pairs_from_arrays(keypoints_world_m, markers_world_m, height_m, mass_kg, mar
     hs = tuple(float(h) for h in np.broadcast_to(np.asarray(height_m, float), (len(kps),)))
     ms = tuple(float(m) for m in np.broadcast_to(np.asarray(mass_kg, float), (len(kps),)))
     for h, m in zip(hs, ms):
-        A.check_subject(h, m)
+        check_subject(h, m)
     for i, (k, m) in enumerate(zip(kps, mks)):
         if k.ndim != 3 or k.shape[1:] != (HALPE26.size, 3):
             raise ValueError(f"keypoints must be (T, 26, 3) HALPE26, got {k.shape}")
@@ -129,7 +131,7 @@ def raw_features(kp_world_m: np.ndarray, height_m: float, mass_kg: float, featur
     """NumPy twin of the augmenter's input, before z-scoring: ``kp_world_m (T, 26, 3)`` HALPE26 ->
     ``(x (T, 3F+2), mid_model_m (T, 3))``: model-frame keypoints relative to the mid-hip over height,
     then height and mass; ``mid_model_m`` is the mid-hip in the model frame."""
-    kp_m = kp_world_m @ A.R_MODEL_WORLD.T
+    kp_m = yup_from_world(kp_world_m)
     mid = 0.5 * (kp_m[:, HALPE26.index("RHip")] + kp_m[:, HALPE26.index("LHip")])
     x = ((kp_m[:, HALPE26.indices(feature_names)] - mid[:, None]) / height_m).reshape(len(kp_m), -1)
     x = np.concatenate([x, np.full((len(x), 1), height_m), np.full((len(x), 1), mass_kg)], axis=1)
@@ -141,7 +143,7 @@ def _raw_io(pairs: Pairs, feature_names: tuple[str, ...]):
     out = []
     for kp, mk, h, m in zip(pairs.keypoints_world_m, pairs.markers_world_m, pairs.height_m, pairs.mass_kg):
         x, mid = raw_features(kp, h, m, feature_names)
-        y = ((mk @ A.R_MODEL_WORLD.T - mid[:, None]) / h).reshape(len(kp), -1)
+        y = ((yup_from_world(mk) - mid[:, None]) / h).reshape(len(kp), -1)
         out.append((x, y))
     return out
 

@@ -27,10 +27,10 @@ from humar_jax import __version__
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.body.topology import JOINT_NAMES
-from humar_jax.data.synth import actions as A
-from humar_jax.data.synth import rigs
-from humar_jax.data.synth.render import RenderConfig, internal_factor, render_trial
-from humar_jax.data.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
+from humar_jax.synth import actions as A
+from humar_jax.synth import rigs
+from humar_jax.synth.render import RenderConfig, internal_factor, render_trial
+from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
 
@@ -62,8 +62,8 @@ def _rig_json(rig) -> dict:
 
 
 def rig_from_manifest(manifest: dict):
-    """The dataset's :class:`~humar_jax.cameras.CameraRig` (the base rig for a moving one)."""
-    from humar_jax.cameras import make_rig
+    """The dataset's :class:`~humar_jax.camera.model.CameraRig` (the base rig for a moving one)."""
+    from humar_jax.camera.model import make_rig
 
     c = manifest["calibration"]
     return make_rig(np.array(c["K"]), np.array(c["dist"]), np.array(c["R_cam_world"]), np.array(c["t_cam_world_m"]),

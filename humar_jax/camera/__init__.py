@@ -1,0 +1,1 @@
+"""Camera model (projection, undistortion, default rig), calibration file I/O, checkerboard calibration."""

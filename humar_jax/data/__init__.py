@@ -1,1 +1,0 @@
-"""Datasets and file formats: TRC, OpenPose JSON, OpenSim .mot, CSV, and the HUMAR-S generator."""

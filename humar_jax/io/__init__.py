@@ -1,0 +1,1 @@
+"""File formats: TRC, OpenSim .mot, OpenPose JSON, CSV keypoints."""

@@ -1,0 +1,1 @@
+"""HUMAR-S: the synthetic continuous-action dataset generator."""
