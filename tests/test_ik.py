@@ -50,6 +50,62 @@ def test_box_lm_matches_lsq_linear(seed):
         assert bool(res.converged)
 
 
+def _bounded_linear_problem(seed):
+    rng = np.random.default_rng(seed)
+    m, n = 30, 8
+    A = rng.normal(size=(m, n))
+    b = 3.0 * rng.normal(size=m)
+    lo, hi = -rng.uniform(0.05, 0.5, n), rng.uniform(0.05, 0.5, n)
+    ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-12)
+    return A, b, lo, hi, ref
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_converged_flag_is_true_only_near_the_optimum(seed):
+    # every budget from 1 to 30 iterations: whenever the solver says converged, x is the bvls
+    # optimum (to 1e-6 in float64); the smallest budgets must not claim it
+    A, b, lo, hi, ref = _bounded_linear_problem(seed)
+    with jax.enable_x64(True):
+        claims = []
+        for its in range(1, 31):
+            res = solve_box_lm(lambda x: jnp.asarray(A) @ x - jnp.asarray(b), jnp.zeros(8), lo, hi,
+                               LMConfig(iterations=its))
+            err = float(np.max(np.abs(np.asarray(res.x) - ref.x)))
+            claims.append(bool(res.converged))
+            if res.converged:
+                assert err < 1e-6, (its, err)
+        assert not claims[0] and claims[-1]
+
+
+def test_damping_stays_bounded_in_float32_when_every_step_is_rejected():
+    # a Jacobian of the wrong sign makes every step go uphill: 300 rejections in a row. Lambda
+    # must stay finite (it grew by 4x per rejection before: 4**300 overflows float32 after ~64),
+    # x must not move, and the run must not claim convergence.
+    x0 = jnp.array([0.3, -0.2, 0.5], jnp.float32)
+
+    def wrong_jacobian(x):
+        return x + 1.0, -jnp.eye(3, dtype=x.dtype)
+
+    cfg = LMConfig(iterations=300)
+    res = jax.jit(lambda x: solve_box_lm(None, x, -jnp.inf, jnp.inf, cfg, residual_and_jacobian=wrong_jacobian))(x0)
+    assert res.damping.dtype == jnp.float32
+    assert np.isfinite(float(res.damping)) and float(res.damping) <= cfg.damping_ceiling
+    # steps whose cost change is below float32 rounding are accepted (by design); they can move x
+    # only by rounding-sized amounts
+    np.testing.assert_allclose(np.asarray(res.x), np.asarray(x0), atol=1e-6)
+    cost0 = 0.5 * float(jnp.sum((x0 + 1.0) ** 2))
+    assert float(res.cost) <= cost0 * (1 + 1e-5)
+    assert not bool(res.converged)
+
+
+def test_box_lm_float32_reaches_float32_precision():
+    A, b, lo, hi, ref = _bounded_linear_problem(5)
+    res = jax.jit(lambda x0: solve_box_lm(lambda x: jnp.asarray(A, jnp.float32) @ x - jnp.asarray(b, jnp.float32),
+                                          x0, lo, hi, LMConfig(iterations=40)))(jnp.zeros(8, jnp.float32))
+    np.testing.assert_allclose(np.asarray(res.x), ref.x, atol=2e-5)
+    np.testing.assert_allclose(float(res.cost), ref.cost, rtol=1e-5)
+
+
 def test_box_lm_nonlinear_matches_scipy_trf():
     # exponential decay fit with a bound that binds at the optimum; a large-residual problem, on
     # which Gauss-Newton converges only linearly, hence the long iteration budget

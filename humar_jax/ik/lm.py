@@ -12,10 +12,27 @@ projected Newton method (1982):
    coordinates that cannot move.
 3. Damped step of the free coordinates ``(H_ff + lam * (diag(H_ff) + eps)) dx_f = -g_f``
    (Marquardt scaling, a 28x28 Cholesky solve), then projection ``x' = clip(x + dx, lower, upper)``.
-4. Accept ``x'`` when the cost decreases (``lam /= 3``), else keep ``x`` (``lam *= 4``). As ``lam``
-   grows the projected step tends to projected gradient descent, which decreases the cost for a
-   small enough step, so the iteration always makes progress unless at a constrained stationary
-   point.
+4. Gain-ratio acceptance (Nielsen 1999; Madsen, Nielsen & Tingleff 2004, sec. 3.2): with the
+   projected step ``s = x' - x``, the Gauss-Newton model predicts a cost reduction
+   ``pred = -(g.s + s.H.s / 2)``; the actual one is ``act = cost - cost'``, ``rho = act / pred``.
+   The step is accepted when ``rho > 0`` *or* when the cost did not increase beyond its own
+   rounding (``act >= -8 eps cost``): near the optimum a cost difference falls below the cost's
+   floating-point resolution once ``|dx| < sqrt(eps) |x|``, and a strict-decrease test then rejects
+   every further (correct) step and stalls there. Damping follows Nielsen's rule:
+   ``lam *= max(1/3, 1 - (2 rho - 1)^3)`` on acceptance, ``lam *= nu, nu *= 2`` on rejection, and is
+   kept within ``[damping_floor, damping_ceiling]`` (so it can neither underflow nor overflow
+   float32, whose range ends at 3e38, after any number of rejections). As ``lam`` grows the
+   projected step tends to a short projected-gradient step, which decreases the cost unless ``x``
+   is a constrained stationary point.
+5. ``converged`` means the final ``x`` is a (constrained) minimiser to tolerance, tested at that
+   ``x`` (not at the start of the last iteration) by quantities that a stalled run cannot fake:
+   the undamped, projected Gauss-Newton step from ``x`` is shorter than
+   ``xtol * (1 + |x|_inf)`` (``x`` lies within ``xtol`` of the local Gauss-Newton minimiser), or
+   the residual is orthogonal to every free Jacobian column to ``gtol`` (MINPACK's scale-free
+   cosine test, ``max_j |J_j . r| / (|J_j| |r|)``), or the residual vanished to rounding. Tests
+   on the size of the last *damped* step or cost change are not used: with a large ``lam`` both
+   are tiny far from the optimum. A run stopped by its iteration budget short of a minimiser
+   reports ``False``.
 
 Why not clipping alone, or a bounded QP per step? Clipping a plain LM step can stall on a bound
 (the step keeps pointing outside and is cut to zero); freezing binding coordinates fixes that at
@@ -44,10 +61,11 @@ class LMConfig:
 
     iterations: int = field(default=12, metadata=dict(static=True))
     damping: float = 1e-3  # initial lambda (relative to diag(J^T J))
-    damping_floor: float = 1e-9  # lambda never drops below this
+    damping_floor: float = 1e-9  # lambda never drops below this ...
+    damping_ceiling: float = 1e9  # ... nor grows above this (a float32-safe bound)
     diag_floor: float = 1e-9  # added to diag(J^T J) so a coordinate no residual sees stays regular
-    ftol: float = 1e-6  # converged: last relative cost change (accepted or not) below this ...
-    gtol: float = 1e-6  # ... or projected-gradient inf-norm below this
+    xtol: float = 1e-6  # converged: the undamped projected GN step is below xtol * (1 + |x|_inf) ...
+    gtol: float = 1e-6  # ... or the cosine between the residual and every free Jacobian column below this
 
 
 def default_config() -> LMConfig:
@@ -57,8 +75,8 @@ def default_config() -> LMConfig:
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class LMResult:
-    """``x (n,)``, ``cost`` (0.5 ||r||^2), ``converged`` bool, ``damping`` (final lambda),
-    ``grad_norm`` (inf-norm of the projected gradient at the start of the last iteration)."""
+    """``x (n,)``, ``cost`` (0.5 ||r||^2), ``converged`` bool (see the module docstring, item 5),
+    ``damping`` (final lambda), ``grad_norm`` (inf-norm of the projected gradient at ``x``)."""
 
     x: jax.Array
     cost: jax.Array
@@ -116,37 +134,62 @@ def solve_box_lm(
     def cost_of(r):
         return 0.5 * jnp.sum(r * r)
 
+    tiny = jnp.finfo(dtype).tiny
+    rounding = 8.0 * jnp.finfo(dtype).eps
+
+    def projected_gradient(x, r, J):
+        """``(g, free, pg_inf, cosine)`` at ``x``: the gradient, the non-binding coordinates, the
+        inf-norm of the projected gradient and MINPACK's max cosine between ``r`` and ``J``'s free columns."""
+        g = J.T @ r
+        free = ~_binding(x, g, lower, upper)
+        g_free = jnp.where(free, g, 0.0)
+        col = jnp.sqrt(jnp.sum(J * J, axis=0))
+        rn = jnp.sqrt(jnp.sum(r * r))
+        cosine = jnp.max(jnp.abs(g_free) / jnp.maximum(col * rn, tiny))
+        return g, free, jnp.max(jnp.abs(g_free)), cosine
+
     x = jnp.clip(x0, lower, upper)
     r0, J0 = residual_and_jacobian(x)
-    lam0 = jnp.asarray(config.damping, dtype)
+    lam0 = jnp.clip(jnp.asarray(config.damping, dtype), config.damping_floor, config.damping_ceiling)
     eye = jnp.eye(n, dtype=dtype)
 
-    def body(carry, _):
-        x, r, J, cost, lam, _, _ = carry
-        g = J.T @ r
+    def damped_step(J, g, free, lam):
+        """The free coordinates' step ``(H_ff + lam (diag(H_ff) + floor)) dx_f = -g_f``, 0 elsewhere."""
         H = J.T @ J
-        free = ~_binding(x, g, lower, upper)
         ff = free[:, None] & free[None, :]
         d = jnp.diagonal(H) + config.diag_floor
         A = jnp.where(ff, H, 0.0) + jnp.diag(jnp.where(free, lam * d, 1.0)) + config.diag_floor * eye
-        rhs = jnp.where(free, -g, 0.0)
         chol = jnp.linalg.cholesky(A)
-        dx = jax.scipy.linalg.cho_solve((chol, True), rhs)
-        dx = jnp.where(jnp.isfinite(dx), dx, 0.0)
+        dx = jax.scipy.linalg.cho_solve((chol, True), jnp.where(free, -g, 0.0))
+        return jnp.where(jnp.isfinite(dx), dx, 0.0)
+
+    def body(carry, _):
+        x, r, J, cost, lam, nu = carry
+        g, free, _, _ = projected_gradient(x, r, J)
+        H = J.T @ J
+        dx = damped_step(J, g, free, lam)
         x_c = jnp.clip(x + dx, lower, upper)
+        s_step = x_c - x
         r_c, J_c = residual_and_jacobian(x_c)
         cost_c = cost_of(r_c)
-        accept = jnp.isfinite(cost_c) & (cost_c < cost)
-        change = jnp.abs(cost - cost_c) / jnp.maximum(cost, 1e-30)
-        pg = jnp.max(jnp.abs(jnp.where(free, g, 0.0)))
-        small = (jnp.isfinite(change) & (change < config.ftol)) | (pg < config.gtol)
+        pred = -(g @ s_step + 0.5 * s_step @ (H @ s_step))
+        act = cost - cost_c
+        rho = act / jnp.where(pred > 0, pred, jnp.inf)
+        accept = jnp.isfinite(cost_c) & ((rho > 0) | (act >= -rounding * cost))
         x = jnp.where(accept, x_c, x)
         r = jnp.where(accept, r_c, r)
         J = jnp.where(accept, J_c, J)
         cost = jnp.where(accept, cost_c, cost)
-        lam = jnp.where(accept, jnp.maximum(lam / 3.0, config.damping_floor), lam * 4.0)
-        return (x, r, J, cost, lam, small, pg), None
+        shrink = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
+        lam = jnp.clip(jnp.where(accept, lam * shrink, lam * nu), config.damping_floor, config.damping_ceiling)
+        nu = jnp.where(accept, 2.0, jnp.minimum(2.0 * nu, 1024.0))
+        return (x, r, J, cost, lam, nu), None
 
-    init = (x, r0, J0, cost_of(r0), lam0, jnp.asarray(False), jnp.asarray(jnp.inf, dtype))
-    (x, _, _, cost, lam, small, pg), _ = jax.lax.scan(body, init, None, length=config.iterations)
-    return LMResult(x=x, cost=cost, converged=small, damping=lam, grad_norm=pg)
+    init = (x, r0, J0, cost_of(r0), lam0, jnp.asarray(2.0, dtype))
+    (x, r, J, cost, lam, _), _ = jax.lax.scan(body, init, None, length=config.iterations)
+    g, free, pg, cosine = projected_gradient(x, r, J)
+    s_gn = jnp.clip(x + damped_step(J, g, free, config.damping_floor), lower, upper) - x
+    near_minimiser = jnp.max(jnp.abs(s_gn)) <= config.xtol * (1.0 + jnp.max(jnp.abs(x)))
+    zero_residual = cost <= rounding * rounding * jnp.maximum(cost_of(r0), tiny)
+    converged = jnp.isfinite(cost) & (near_minimiser | (cosine <= config.gtol) | zero_residual)
+    return LMResult(x=x, cost=cost, converged=converged, damping=lam, grad_norm=pg)

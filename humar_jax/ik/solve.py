@@ -76,7 +76,7 @@ class IKConfig:
         prior_weight: weight of ``|x - x_prev|^2`` (per m^2 / rad^2) against the mean squared
             marker error (m^2): 1e-4 means a 1 rad jump costs as much as a 1 cm marker RMS.
         keypoint_weight: weight of the mean squared keypoint error relative to the markers' (0: off).
-        ftol, gtol: convergence tests of :class:`humar_jax.ik.lm.LMConfig`.
+        xtol, gtol: convergence tests of :class:`humar_jax.ik.lm.LMConfig`.
     """
 
     iterations: int = field(default=8, metadata=dict(static=True))
@@ -85,7 +85,7 @@ class IKConfig:
     damping: float = 1e-3
     prior_weight: float = 1e-6
     keypoint_weight: float = 0.0
-    ftol: float = 1e-5
+    xtol: float = 1e-4
     gtol: float = 1e-7
 
 
@@ -129,7 +129,7 @@ def _bounds(model, dtype):
 
 
 def _lm_config(config: IKConfig, iterations: int) -> LMConfig:
-    return LMConfig(iterations=iterations, damping=config.damping, ftol=config.ftol, gtol=config.gtol)
+    return LMConfig(iterations=iterations, damping=config.damping, xtol=config.xtol, gtol=config.gtol)
 
 
 def _marker_stats(model, x, t, valid):
