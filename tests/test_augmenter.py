@@ -81,7 +81,7 @@ def test_marker_names_agree_with_pose2sim_and_body_model(shared_data):
     trc = read_trc(require(shared_data / f"{DEMO}_LSTM.trc"))
     assert trc.names[21:] == A.AUGMENTED_MARKERS
     assert len(A.AUGMENTED_MARKERS) == 43
-    model = pytest.importorskip("humar_jax.body.model")
+    from humar_jax.body import model
     assert tuple(model.MARKER_NAMES) == A.AUGMENTED_MARKERS
 
 

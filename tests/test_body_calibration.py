@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import require
+from conftest import require, require_glob
 
 from humar_jax.body import topology as topo
 from humar_jax.body.anthropometry import de_leva_lengths_m
@@ -46,11 +46,7 @@ def _static_window(model, rng, frames=5, noise_m=0.0):
 
 @pytest.fixture(scope="module")
 def pose2sim_static(shared_data):
-    import glob
-
-    files = glob.glob(str(shared_data / "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T00_StaticTrial/pose-3d/*_LSTM.trc"))
-    if not files:
-        pytest.skip("Pose2Sim static trial LSTM TRC not found")
+    files = require_glob(shared_data / "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T00_StaticTrial/pose-3d", "*_LSTM.trc")
     trc, p, _ = read_trc_world(files[0])
     return trc, p
 

@@ -7,12 +7,11 @@ correlation, as the issue's IK acceptance asks (hip and knee flexion r >= 0.95, 
 
 from __future__ import annotations
 
-import glob
 
 import jax.numpy as jnp
 import numpy as np
-import pytest
-from conftest import require
+
+from conftest import require, require_glob
 
 from humar_jax.body import topology as topo
 from humar_jax.body.calibration import calibrate_static
@@ -64,11 +63,9 @@ def test_analytic_angles_follow_opensim_on_the_opencap_walk(shared_data):
 
 def test_analytic_angles_follow_opensim_on_the_pose2sim_demo(shared_data):
     root = shared_data / "pose2sim_demo" / "S00_P00_SingleParticipant"
-    static = glob.glob(str(root / "S00_P00_T00_StaticTrial/pose-3d/*_LSTM.trc"))
-    trial = glob.glob(str(root / "S00_P00_T01_BalancingTrial/pose-3d/*_LSTM.trc"))
-    mot = glob.glob(str(root / "S00_P00_OpenSim_reference/*Balancing*LSTM.mot"))
-    if not (static and trial and mot):
-        pytest.skip("Pose2Sim demo static/balancing LSTM TRC or OpenSim reference missing")
+    static = require_glob(root / "S00_P00_T00_StaticTrial/pose-3d", "*_LSTM.trc")
+    trial = require_glob(root / "S00_P00_T01_BalancingTrial/pose-3d", "*_LSTM.trc")
+    mot = require_glob(root / "S00_P00_OpenSim_reference", "*Balancing*LSTM.mot")
     t0, p0, _ = read_trc_world(static[0])
     model = calibrate_static(p0, t0.names, 1.72, 70.0)
     trc, p, _ = read_trc_world(trial[0])

@@ -11,6 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from conftest import require_glob
+
 from humar_jax.body import topology as topo
 from humar_jax.body.fk import forward_kinematics_jit, standing_root
 from humar_jax.body.model import default_model
@@ -79,10 +81,8 @@ def test_pose2sim_static_trial_rescaled_to_the_motion_trial(shared_data):
     """The demo's static trial is triangulated shorter in the thigh than the balancing trial
     (OpenPose hip-knee 368 vs 415 mm); rescaling removes a third of the marker RMS."""
     base = shared_data / "pose2sim_demo" / "S00_P00_SingleParticipant"
-    trcs = sorted((base / "S00_P00_T01_BalancingTrial" / "pose-3d").glob("*_LSTM.trc"))
-    statics = sorted((base / "S00_P00_T00_StaticTrial" / "pose-3d").glob("*_LSTM.trc"))
-    if not (trcs and statics):
-        pytest.skip("Pose2Sim demo LSTM files not found")
+    trcs = require_glob(base / "S00_P00_T01_BalancingTrial" / "pose-3d", "*_LSTM.trc")
+    statics = require_glob(base / "S00_P00_T00_StaticTrial" / "pose-3d", "*_LSTM.trc")
     st, ps, _ = read_trc_world(statics[0])
     trc, p, _ = read_trc_world(trcs[0])
     model = build_model(ps, st.names, 1.72, 70.0, (0, st.num_frames))

@@ -12,7 +12,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import require
+from conftest import require, require_glob
 
 from humar_jax.body import topology as topo
 from humar_jax.conventions import C_WORLD_YUP
@@ -45,7 +45,7 @@ def correlations(run, mot_path) -> dict[str, float]:
 
 
 def test_root_convention_matches_opensim(shared_data):
-    osim = pytest.importorskip("opensim")
+    import opensim as osim
     model_path = require(shared_data / WALK)
     m = osim.Model(str(model_path))
     state = m.initSystem()
@@ -101,11 +101,9 @@ def test_opencap_walk_auto_calibration(walk):
 
 def test_pose2sim_demo_vs_opensim(shared_data):
     base = shared_data / "pose2sim_demo" / "S00_P00_SingleParticipant"
-    trcs = sorted((base / "S00_P00_T01_BalancingTrial" / "pose-3d").glob("*_LSTM.trc"))
-    statics = sorted((base / "S00_P00_T00_StaticTrial" / "pose-3d").glob("*_LSTM.trc"))
-    mots = sorted((base / "S00_P00_OpenSim_reference").glob("*LSTM.mot"))
-    if not (trcs and statics and mots):
-        pytest.skip("Pose2Sim demo LSTM files not found")
+    trcs = require_glob(base / "S00_P00_T01_BalancingTrial" / "pose-3d", "*_LSTM.trc")
+    statics = require_glob(base / "S00_P00_T00_StaticTrial" / "pose-3d", "*_LSTM.trc")
+    mots = require_glob(base / "S00_P00_OpenSim_reference", "*LSTM.mot")
     st, ps, _ = read_trc_world(statics[0])
     model = build_model(ps, st.names, 1.72, 70.0, (0, st.num_frames))
     trc, p, _ = read_trc_world(trcs[0])

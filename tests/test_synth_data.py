@@ -323,16 +323,9 @@ def test_viewpoint_transforms_are_rigid_and_vmappable():
     assert step < 0.1 and np.ptp(np.asarray(tm)[:, 0]) > 0.3  # smooth, yet it moves
 
 
-def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny_dataset, tmp_path):
+def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny_dataset, tmp_path, augmenter_weights):
     """Triangulated JCPs, augmented markers and IK angles from the noisy 2D keypoints, vs truth."""
-    from humar_jax.augmenter.net import load_augmenter
     from humar_jax.pipeline.derived import derive_dataset, load_derived
-    from humar_jax.errors import MissingWeightsError
-
-    try:
-        load_augmenter()
-    except MissingWeightsError as exc:
-        pytest.skip(f"augmenter weights not installed: {exc}")
     ds = SynthDataset(tiny_dataset)
     with pytest.raises(InputFileError, match="derived-only"):
         load_derived(ds, 1, 1)

@@ -58,7 +58,7 @@ def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
     assert err_mm.max() < 0.05  # in practice the same numbers (float32 rounding)
     csv = read_keypoints_csv(tmp_path / "b.csv")  # the per-frame result before interpolation
     assert 0.99 < csv.valid.mean() < 1.0
-    opensim = pytest.importorskip("opensim")  # OpenSim's own reader takes our file as it takes Pose2Sim's
+    import opensim as opensim  # OpenSim's own reader takes our file as it takes Pose2Sim's
     ours, theirs = opensim.TimeSeriesTableVec3(str(out)), opensim.TimeSeriesTableVec3(str(ref_path))
     assert tuple(ours.getColumnLabels()) == tuple(theirs.getColumnLabels())
     np.testing.assert_allclose(list(ours.getIndependentColumn()), list(theirs.getIndependentColumn()), rtol=1e-12)

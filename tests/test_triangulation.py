@@ -10,11 +10,10 @@ import cv2
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import require
+from conftest import require, require_glob
 from humar_jax.camera import model as cameras
 from humar_jax.triangulation import TriangulationConfig, fill_gaps, subset_table, triangulate
 
@@ -388,9 +387,7 @@ def test_panoptic_hd_cameras_2px_noise(shared_data):
 
     seq = shared_data / "panoptic" / "160906_band2"
     calib = require(seq / "calibration_160906_band2.json")
-    gt_files = sorted((seq / "hdPose3d_stage1_coco19").glob("body3DScene_*.json"))[:8]
-    if not gt_files:
-        pytest.skip("no Panoptic 3D ground truth files")
+    gt_files = require_glob(seq / "hdPose3d_stage1_coco19", "body3DScene_*.json")[:8]
     rig = read_calibration(calib, cameras=PANOPTIC_CAMERAS)
     joints = []
     for f in gt_files:
