@@ -121,12 +121,26 @@ def get(name: str) -> KeypointSet:
     return SKELETONS[key]
 
 
-def index_map(source: KeypointSet, target: KeypointSet = COMMON) -> np.ndarray:
-    """For each target keypoint, its index in ``source`` or ``-1`` when the source lacks it.
+def name_index(names, wanted) -> np.ndarray:
+    """``(len(wanted),)`` int32: each wanted name's position in ``names``, ``-1`` where absent."""
+    pos = {n: i for i, n in reversed(list(enumerate(names)))}  # first occurrence wins
+    return np.array([pos.get(n, -1) for n in wanted], np.int32)
 
-    Example: ``x_common = np.where(m[:, None] >= 0, x_src[m], np.nan)`` with ``m = index_map(src)``.
-    """
-    return np.array([source.names.index(n) if n in source.names else -1 for n in target.names], np.int32)
+
+def gather_named(x: np.ndarray, names, wanted) -> np.ndarray:
+    """Re-order points ``x (..., N, D)`` named ``names`` into ``wanted`` order, ``(..., len(wanted), D)``
+    float64, NaN where a wanted name is absent. The one name -> fixed-order gathering of the project
+    (keypoint sets, the body model's markers, TRC columns)."""
+    x = np.asarray(x, dtype=np.float64)
+    idx = name_index(names, wanted)
+    out = x[..., np.maximum(idx, 0), :]
+    out[..., idx < 0, :] = np.nan
+    return out
+
+
+def index_map(source: KeypointSet, target: KeypointSet = COMMON) -> np.ndarray:
+    """For each target keypoint, its index in ``source`` or ``-1`` when the source lacks it."""
+    return name_index(source.names, target.names)
 
 
 def to_set(x: np.ndarray, source: KeypointSet, target: KeypointSet = COMMON) -> np.ndarray:
@@ -136,8 +150,7 @@ def to_set(x: np.ndarray, source: KeypointSet, target: KeypointSet = COMMON) -> 
     (as Pose2Sim and OpenCap do), so BODY_25B and COCO17 data get the Halpe-26 pelvis keypoint.
     """
     x = np.asarray(x, dtype=float)
-    m = index_map(source, target)
-    out = np.where((m >= 0)[:, None], x[..., np.maximum(m, 0), :], np.nan)
+    out = gather_named(x, source.names, target.names)
     if "Hip" in target.names and "Hip" not in source.names and {"LHip", "RHip"} <= set(source.names):
         out[..., target.index("Hip"), :] = 0.5 * (
             x[..., source.index("LHip"), :] + x[..., source.index("RHip"), :]

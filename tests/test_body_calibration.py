@@ -20,6 +20,7 @@ from humar_jax.body.fk import forward_kinematics_jit
 from humar_jax.body.segment_frames import angles_from_markers_jit
 from humar_jax.body.model import default_model, to_numpy
 from humar_jax.io.trc import read_trc_world
+from humar_jax.skeletons import gather_named
 from humar_jax.errors import CalibrationError, HumarError
 
 _LIMBS = ("femur_r", "tibia_r", "humerus_r", "forearm_r", "femur_l", "tibia_l", "humerus_l", "forearm_l")
@@ -158,14 +159,14 @@ def test_calibration_on_the_pose2sim_static_trial(pose2sim_static):
     for seg in ("femur", "tibia", "humerus", "forearm"):  # left and right agree within 2 cm
         assert abs(lengths[seg + "_r"] - lengths[seg + "_l"]) < 0.02
     # Static pose: standing, feet on the floor, analytic angles within the joint limits.
-    mk = np.nanmean(topo.gather_points(p[:12], trc.names), axis=0)
+    mk = np.nanmean(gather_named(p[:12], trc.names, topo.MARKER_NAMES), axis=0)
     root, q = angles_from_markers_jit(jnp.asarray(mk, jnp.float32), model)
     lim = np.asarray(model.q_limits_rad)
     q = np.asarray(q)
     assert np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])
     res = forward_kinematics_jit(model, root, jnp.asarray(q))
     np.testing.assert_allclose(np.asarray(res.markers_world_m), mk, atol=1e-5)
-    kp = topo.gather_points(p[:12], trc.names, topo.KEYPOINT_NAMES)
+    kp = gather_named(p[:12], trc.names, topo.KEYPOINT_NAMES)
     ok = np.all(np.isfinite(kp[0]), axis=1)  # the keypoints this file has
     kp = np.mean(kp, axis=0)
     np.testing.assert_allclose(np.asarray(res.keypoints_world_m)[ok], kp[ok], atol=1e-5)

@@ -18,6 +18,7 @@ from humar_jax.body.calibration import calibrate_static
 from humar_jax.body.dofs import DOF_NAMES
 from humar_jax.body.segment_frames import angles_from_markers_jit
 from humar_jax.io.trc import read_trc_world
+from humar_jax.skeletons import gather_named
 
 # ours, OpenSim column, minimum correlation
 _PAIRS = (
@@ -36,7 +37,7 @@ def _read_mot(path):
 
 
 def _compare(model, trc, p_world, mot_path, min_pelvis_r=0.85):
-    mk = topo.gather_points(p_world, trc.names)
+    mk = gather_named(p_world, trc.names, topo.MARKER_NAMES)
     root, q = angles_from_markers_jit(jnp.asarray(mk, jnp.float32), model)
     q_deg = np.rad2deg(np.asarray(q, np.float64))
     root_deg = np.rad2deg(np.asarray(root, np.float64)[:, 3:])

@@ -40,7 +40,7 @@ import numpy as np
 from humar_jax.conventions import world_from_yup, yup_from_world
 from humar_jax.errors import HumarError
 from humar_jax.validate import check_subject
-from humar_jax.skeletons import HALPE26
+from humar_jax.skeletons import HALPE26, gather_named
 from humar_jax.precision import full_f32
 
 from humar_jax.augmenter.spec import (  # noqa: F401  (re-exported: the net's public names)
@@ -420,8 +420,4 @@ def halpe26_from_named(names: tuple[str, ...] | list[str], p_world_m: np.ndarray
             f"the marker augmenter needs keypoints {', '.join(missing)}, which the input lacks "
             "(it takes Pose2Sim / OpenCap names: BODY_25(B), HALPE_26 and similar sets with feet)"
         )
-    out = np.full((p_world_m.shape[0], HALPE26.size, 3), np.nan)
-    for i, n in enumerate(HALPE26.names):
-        if n in names:
-            out[:, i] = p_world_m[:, names.index(n)]
-    return out
+    return gather_named(p_world_m, names, HALPE26.names)

@@ -41,6 +41,7 @@ from humar_jax.body.anthropometry import (
 from humar_jax.body.segment_frames import frame_y_z, pelvis_frame, relative_angles, segment_frames
 from humar_jax.body.limits import default_limits_rad
 from humar_jax.body.model import BodyModel, make_model
+from humar_jax.skeletons import gather_named
 from humar_jax.validate import check_subject
 from humar_jax.errors import CalibrationError
 
@@ -143,10 +144,7 @@ def _calibrate(d, tpl, H, mass_kg, use_keypoints) -> BodyModel:
     off = np.zeros((topo.NUM_SEGMENTS, 3))
     off[S["torso"]] = lumbar_joint_m(pd)
     # Pelvis frame first (for the HJC locals).
-    mk = np.full((topo.NUM_MARKERS, 3), np.nan)
-    for i, n in enumerate(topo.MARKER_NAMES):
-        if n in d:
-            mk[i] = d[n]
+    mk = gather_named(np.stack(list(d.values())), list(d), topo.MARKER_NAMES)
     R0, o0 = (np.asarray(a) for a in pelvis_frame(jnp.asarray(mk)))
     hjc_reg = harrington_hjc_m(pw, pd)
     for r, R_, side in (("r", "RHJC_study", 1.0), ("l", "LHJC_study", -1.0)):

@@ -28,6 +28,8 @@ import numpy as np
 
 from humar_jax.body import topology as topo
 from humar_jax.body.model import BodyModel, make_model, to_numpy
+from humar_jax.body.segment_frames import pelvis_frame
+from humar_jax.skeletons import gather_named
 
 S = topo.SEG
 #: Factors outside this range are not applied: the trial's markers, not the model, are suspect
@@ -71,20 +73,11 @@ def _measures() -> tuple[_Measure, ...]:
 MEASURES = _measures()
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def _l5s1(p: np.ndarray, idx: dict[str, int], lumbar_local_m: np.ndarray) -> np.ndarray:
+def _l5s1(p: np.ndarray, names, lumbar_local_m: np.ndarray) -> np.ndarray:
     """``(T, 3)`` L5/S1 from the ASIS/PSIS markers: the pelvis frame of
-    :func:`humar_jax.body.segment_frames.pelvis_frame` (float64 NumPy) and the model's torso offset."""
-    ra, la, rp, lp = (p[:, idx[n]] for n in ("r.ASIS_study", "L.ASIS_study", "r.PSIS_study", "L.PSIS_study"))
-    o = 0.5 * (ra + la)
-    z = _unit(ra - la)
-    x_hint = o - 0.5 * (rp + lp)
-    x = _unit(x_hint - np.sum(x_hint * z, -1, keepdims=True) * z)
-    y = np.cross(z, x)
-    return o + x * lumbar_local_m[0] + y * lumbar_local_m[1] + z * lumbar_local_m[2]
+    :func:`humar_jax.body.segment_frames.pelvis_frame` and the model's torso offset."""
+    R, o = pelvis_frame(jnp.asarray(gather_named(p, names, topo.MARKER_NAMES)))
+    return np.asarray(o + jnp.einsum("...ij,j->...i", R, jnp.asarray(lumbar_local_m, R.dtype)), dtype=np.float64)
 
 
 def _lengths(p_world_m: np.ndarray, names, lumbar_local_m: np.ndarray) -> dict[str, np.ndarray]:
@@ -97,7 +90,7 @@ def _lengths(p_world_m: np.ndarray, names, lumbar_local_m: np.ndarray) -> dict[s
         if not all(n in idx for n in need):
             continue
         if m.a == ("L5/S1",):
-            a = _l5s1(p_world_m, idx, lumbar_local_m)
+            a = _l5s1(p_world_m, names, lumbar_local_m)
         else:
             a = p_world_m[:, [idx[n] for n in m.a]].mean(axis=1)
         b = p_world_m[:, [idx[n] for n in m.b]].mean(axis=1)

@@ -157,14 +157,3 @@ JOINT_MIRROR = np.array(
     [JOINT_NAMES.index(n[:-1] + {"r": "l", "l": "r"}[n[-1]]) if n[-2:] in ("_r", "_l") else i
      for i, n in enumerate(JOINT_NAMES)], dtype=np.int32,
 )  # fmt: skip
-
-
-def gather_points(x: np.ndarray, names, wanted: tuple[str, ...] = MARKER_NAMES) -> np.ndarray:
-    """Re-order ``x (..., N, 3)`` named ``names`` into ``wanted`` order (default the 43 markers);
-    NaN where a name is absent (e.g. a Pose2Sim ``*_LSTM.trc`` row -> ``(..., 43, 3)``)."""
-    x = np.asarray(x, dtype=np.float64)
-    names = list(names)
-    idx = np.array([names.index(n) if n in names else -1 for n in wanted])
-    out = x[..., np.maximum(idx, 0), :]
-    out[..., idx < 0, :] = np.nan
-    return out

@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from humar_jax.errors import HumarError, InputFileError
+from humar_jax.skeletons import gather_named
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -81,7 +82,7 @@ def run_plot(args) -> int:
         missing = [n for n in topo.MARKER_NAMES if n not in trc.names]
         if missing:
             raise InputFileError(f"{args.static} lacks _study markers needed to draw its pose: {', '.join(missing)}")
-        observed = np.nanmean(topo.gather_points(window, trc.names), axis=0)
+        observed = np.nanmean(gather_named(window, trc.names, topo.MARKER_NAMES), axis=0)
         root, q = (np.asarray(a, dtype=np.float64) for a in angles_from_markers(jnp.asarray(observed), model))
         what = f"calibrated on {Path(args.static).name}, frames {args.frames}"
     else:
