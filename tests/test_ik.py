@@ -31,33 +31,30 @@ CONFIG = ik.default_config()
 # ----------------------------------------------------------------------------- solver
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_box_lm_matches_lsq_linear(seed):
+def _bounded_linear_problem(seed, one_sided=False):
+    """A bounded linear least-squares problem and SciPy's exact active-set (bvls) solution."""
     rng = np.random.default_rng(seed)
     m, n = 30, 8
     A = rng.normal(size=(m, n))
     b = 3.0 * rng.normal(size=m)
     lo, hi = -rng.uniform(0.05, 0.5, n), rng.uniform(0.05, 0.5, n)
-    lo[0], hi[1] = -np.inf, np.inf  # free on one side
+    if one_sided:
+        lo[0], hi[1] = -np.inf, np.inf  # free on one side
     ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-12)
+    return A, b, lo, hi, ref
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_box_lm_matches_lsq_linear(seed):
+    A, b, lo, hi, ref = _bounded_linear_problem(seed, one_sided=True)
     n_active = int(np.sum((ref.x <= lo + 1e-9) | (ref.x >= hi - 1e-9)))
     assert n_active >= 2  # the bounds matter for this problem
     with jax.enable_x64(True):
         res = jax.jit(lambda x0: solve_box_lm(lambda x: jnp.asarray(A) @ x - jnp.asarray(b), x0,
-                                              lo, hi, LMConfig(iterations=40)))(jnp.zeros(n))
+                                              lo, hi, LMConfig(iterations=40)))(jnp.zeros(8))
         np.testing.assert_allclose(np.asarray(res.x), ref.x, atol=1e-9)
         np.testing.assert_allclose(float(res.cost), ref.cost, rtol=1e-10)
         assert bool(res.converged)
-
-
-def _bounded_linear_problem(seed):
-    rng = np.random.default_rng(seed)
-    m, n = 30, 8
-    A = rng.normal(size=(m, n))
-    b = 3.0 * rng.normal(size=m)
-    lo, hi = -rng.uniform(0.05, 0.5, n), rng.uniform(0.05, 0.5, n)
-    ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-12)
-    return A, b, lo, hi, ref
 
 
 @pytest.mark.parametrize("seed", [3, 4])
