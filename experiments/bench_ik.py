@@ -14,8 +14,12 @@ Ours: the same TRC, a model from height and mass (or ``--static A:B``), the same
 jitted ``solve_sequence`` (compile excluded, ``block_until_ready``), one stream; then
 ``solve_streams`` batched over S streams for throughput.
 
-The CPU is shared with teammates while this runs: every timing is repeated and the median is
-reported, with the minimum alongside.
+Speed against OpenSim is reported as a **ratio timed in the same run, interleaved**: frame by
+frame, OpenSim's ``track`` and our warm-started ``solve_frame`` are called in alternation on the same
+markers (each carrying its own state), so that load changes hit both alike; the load average is
+recorded before and after. Accuracy is given for each calibration: the default (height and mass,
+segments rescaled to the trial), ``--static auto`` (which picks its calibration window on the very
+trial it is scored on, so it flatters itself) and fixed windows.
 """
 
 from __future__ import annotations
@@ -39,7 +43,59 @@ DATA = shared_data_dir() / "opencap_walk"
 def machine() -> dict:
     from _bench import machine_info  # experiments/_bench.py (this folder is on sys.path)
 
-    return machine_info("CPU shared with up to 7 teammates during the run; medians of repeats")
+    return machine_info("medians of repeats; peer comparison interleaved frame by frame")
+
+
+def interleaved_vs_opensim(model_path: Path, trc_path: Path, height_m: float, mass_kg: float, rounds: int) -> dict:
+    """OpenSim ``track`` and our ``solve_frame_jit`` alternated frame by frame (default calibration)."""
+    import jax.numpy as jnp
+    import opensim as osim
+
+    from _bench import load_info, ratio_of_medians, time_interleaved
+    from humar_jax.body.scaling import rescale_to_trial
+    from humar_jax.ik import solve as ik
+    from humar_jax.ik.run import build_model, map_markers
+    from humar_jax.io.trc import read_trc_world
+
+    weights = ik.OPENCAP_MARKER_WEIGHTS
+    omodel = osim.Model(str(model_path))
+    state = omodel.initSystem()
+    mws = osim.SetMarkerWeights()
+    for n, wt in weights.items():
+        mws.cloneAndAppend(osim.MarkerWeight(n, float(wt)))
+    solver = osim.InverseKinematicsSolver(omodel, osim.MarkersReference(str(trc_path), mws),
+                                          osim.SimTKArrayCoordinateReference(), float("inf"))
+    solver.setAccuracy(1e-5)
+    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()]
+    state.setTime(times[0])
+    solver.assemble(state)
+
+    trc, p, _ = read_trc_world(trc_path)
+    model = build_model(p, trc.names, height_m, mass_kg, None)
+    model, _ = rescale_to_trial(model, p, trc.names)
+    targets, _ = map_markers(p, trc.names)
+    frames = [jnp.asarray(t, jnp.float32) for t in targets]
+    w = jnp.asarray(ik.opencap_marker_weights())
+    cfg = ik.default_config()
+    carry = {"x": ik.initial_pose_jit(model, frames[0], w, cfg).x}
+    n = len(times)
+
+    def opensim_frame(i):
+        state.setTime(times[i % n])
+        solver.track(state)
+
+    def ours_frame(i):
+        carry["x"] = ik.solve_frame_jit(model, frames[i % n], w, carry["x"], cfg).x
+        return carry["x"]
+
+    before = load_info()
+    t = time_interleaved({"opensim_track": opensim_frame, "ours_solve_frame": ours_frame}, rounds)
+    after = load_info()
+    return {"calibration": "default: height and mass, segments rescaled to the trial", "rounds": rounds,
+            "opensim_ms_median": 1e3 * float(np.median(t["opensim_track"])),
+            "ours_ms_median": 1e3 * float(np.median(t["ours_solve_frame"])),
+            "speedup_opensim_over_ours": ratio_of_medians(t, "opensim_track", "ours_solve_frame"),
+            "load_before": before, "load_after": after}
 
 
 def _setup_xml(model_path: Path, trc_path: Path, out_mot: Path, weights: dict[str, float],
@@ -173,7 +229,7 @@ def ours_on_trc(trc_path: Path, height_m: float, mass_kg: float, static, repeats
     rms = np.asarray(res.residual_rms_m)
     return {
         "frames": int(n),
-        "calibration": (f"--static auto ({label})" if label else
+        "calibration": (f"--static auto ({label}; picked on the scored trial)" if label else
                         f"static frames {static[0]}:{static[1]}" if static else f"height {height_m} m, mass {mass_kg} kg")
         + ", segments rescaled to the trial",
         "auto_calibration_s": auto_s if label else None,
@@ -304,6 +360,9 @@ def main(argv=None) -> int:
         a, b = (int(v) for v in wdw.split(":"))
         ours.append(ours_on_trc(trc, args.height, args.mass, (a, b), args.repeats))
     result["ours"] = ours
+    if not args.skip_opensim:
+        result["interleaved"] = interleaved_vs_opensim(Path(args.osim), trc, args.height, args.mass,
+                                                       rounds=max(200, 3 * result["opensim"]["frames"]))
     result["batched"] = batched_throughput([1, 8, 32, 128], 64, args.repeats)
     result["round_trip"] = round_trip([0, 5, 10, 20], seeds=list(range(8)), n_frames=64)
 
@@ -312,12 +371,17 @@ def main(argv=None) -> int:
         o = result["opensim"]
         print(f"OpenSim {o['version']} IK: {o['ms_per_frame_solver_track']:.2f} ms/frame (solver.track), "
               f"{o['ms_per_frame_tool_run']:.2f} ms/frame (tool.run incl. I/O); marker RMS median {o['marker_rms_mm_median']:.1f} mm")
-    print(f"{'ours':62s} {'ms/frame scan':>14s} {'py loop':>8s} {'RMS med':>8s} {'speed-up':>9s}")
+    if "interleaved" in result:
+        iv = result["interleaved"]
+        sp = iv["speedup_opensim_over_ours"]
+        print(f"interleaved, frame by frame ({iv['rounds']} rounds, load {iv['load_before']['loadavg_1m']:.2f} -> "
+              f"{iv['load_after']['loadavg_1m']:.2f}): OpenSim track {iv['opensim_ms_median']:.2f} ms, ours "
+              f"solve_frame {iv['ours_ms_median']:.3f} ms: OpenSim/ours = {sp['ratio']:.1f}x "
+              f"(per-frame p10-p90 {sp['per_round_p10']:.1f}-{sp['per_round_p90']:.1f}x)")
+    print(f"{'ours (accuracy; the first row is the default `humar ik`)':62s} {'ms/frame scan':>14s} {'py loop':>8s} {'RMS med':>8s}")
     for r in ours:
-        sp = result["opensim"]["ms_per_frame_solver_track"] / r["ms_per_frame_scan"] if "opensim" in result else float("nan")
         print(f"{r['calibration']:62s} {r['ms_per_frame_scan']:14.3f} {r['ms_per_frame_python_loop']:8.3f} "
-              f"{r['marker_rms_mm_median']:8.1f} {sp:8.1f}x")
-        r["speedup_vs_opensim_track"] = sp
+              f"{r['marker_rms_mm_median']:8.1f}")
     print("batched (vmap over streams):")
     for b in result["batched"]:
         print(f"  S={b['streams']:4d}: {b['frames_per_s']:9.0f} frames/s, {b['ms_per_frame_per_stream']:.4f} ms/frame/stream")

@@ -8,6 +8,12 @@ warm-started IK solve (8 LM iterations). The stages are not yet fused into one j
 + i7-9750H) reports 5.5 ms for triangulation + LSTM and 15 ms for IK, 47.5 ms per frame in all
 including 27 ms of RTMPose.
 
+Two regimes are measured (``experiments/_bench.py``): back-to-back calls (a tight loop) and calls
+paced as a camera drives them, one frame every 1/10 s or 1/30 s with the CPU idle in between (the
+latency a user sees; it is higher, since caches and clocks go cold between frames). The paced run
+also chains the three stages per frame (triangulate -> augmenter step -> IK, unfused) on a moving
+scene, with the augmenter state and the IK warm start carried from frame to frame.
+
 Usage: ``python experiments/bench_stages.py [--quick] [--out results/bench_stages.json]``.
 Needs the augmenter weights (``humar augmenter install``).
 """
@@ -21,7 +27,7 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from _bench import machine_info, time_call
+from _bench import load_info, machine_info, time_call, time_paced
 from humar_jax import triangulation
 from humar_jax.augmenter import net as augmenter
 from humar_jax.camera import model as cameras
@@ -69,26 +75,53 @@ def main() -> None:
     assert noisy.shape == (len(MARKER_NAMES), 3)
 
     stages = {
-        "triangulation (2 views, 26 keypoints)": lambda: triangulation.triangulate(rig, uv, conf, tri_cfg).p_world_m,
-        "augmenter streaming step (lower + upper)": lambda: augmenter._step_jit(aug, state, kp, h, m)[1],
-        "IK solve_frame (8 LM iterations, warm)": lambda: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
+        "triangulation (2 views, 26 keypoints)": lambda i=0: triangulation.triangulate(rig, uv, conf, tri_cfg).p_world_m,
+        "augmenter streaming step (lower + upper)": lambda i=0: augmenter._step_jit(aug, state, kp, h, m)[1],
+        "IK solve_frame (8 LM iterations, warm)": lambda i=0: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
     }
+    load_before = load_info()
     rows = []
     for name, fn in stages.items():
         t = np.asarray(time_call(fn, reps, secs)) * 1e3
-        rows.append({"stage": name, "median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),
-                     "min_ms": float(t.min()), "repeats": int(t.size)})
-    total = sum(r["median_ms"] for r in rows)
-    print(f"{'stage':44s} {'median ms':>10s} {'p90 ms':>8s}")
+        rows.append({"stage": name, "regime": "tight loop", "median_ms": float(np.median(t)),
+                     "p90_ms": float(np.percentile(t, 90)), "min_ms": float(t.min()), "repeats": int(t.size)})
+
+    # paced as a camera: each stage alone, then the chain on successive frames of the trial
+    n_fr = len(trial["time_s"])
+    kp_seq = jnp.asarray(trial["keypoints_world_m"], jnp.float32)
+    uv_seq, conf_seq = jnp.asarray(trial["kp2d_px"]), jnp.asarray(trial["kp2d_conf"])
+    carry = {"state": state, "x": x_prev}
+
+    def chain(i):
+        j = i % n_fr
+        tri = triangulation.triangulate(rig, uv_seq[j], conf_seq[j], tri_cfg)
+        kp_j = jnp.where(jnp.isfinite(tri.p_world_m), tri.p_world_m, kp_seq[j])  # a failed keypoint: keep the frame going
+        carry["state"], mk = augmenter.step(aug, carry["state"], kp_j, h, m)
+        carry["x"] = ik.solve_frame_jit(model, mk, w, carry["x"], cfg).x
+        return carry["x"]
+
+    paced_fns = dict(stages, **{"chain: triangulation -> augmenter -> IK (unfused)": chain})
+    frames_paced = 40 if args.quick else 300
+    for rate in (10.0, 30.0):
+        for name, fn in paced_fns.items():
+            t = np.asarray(time_paced(fn, rate, frames_paced)) * 1e3
+            rows.append({"stage": name, "regime": f"paced {rate:g} Hz", "median_ms": float(np.median(t)),
+                         "p90_ms": float(np.percentile(t, 90)), "min_ms": float(t.min()), "repeats": int(t.size)})
+    load_after = load_info()
+    total = sum(r["median_ms"] for r in rows[:3])
+    print(f"{'stage':52s} {'regime':>12s} {'median ms':>10s} {'p90 ms':>8s}")
     for r in rows:
-        print(f"{r['stage']:44s} {r['median_ms']:10.3f} {r['p90_ms']:8.3f}")
-    print(f"{'sum of the three (unfused)':44s} {total:10.3f}")
+        print(f"{r['stage']:52s} {r['regime']:>12s} {r['median_ms']:10.3f} {r['p90_ms']:8.3f}")
+    print(f"{'sum of the three stages (tight loop, unfused)':65s} {total:10.3f}")
     print("paper (RTX 2070 + i7-9750H): " + ", ".join(f"{k} {v} ms" for k, v in PAPER_MS.items()))
-    machine = machine_info("one stream; stages timed separately; medians of repeats on a shared 2-core CPU")
+    print(f"load average before {load_before['loadavg_1m']:.2f}, after {load_after['loadavg_1m']:.2f} "
+          f"({load_before['cores_usable']} cores)")
+    machine = machine_info("one stream; tight loop and camera-paced (10/30 Hz); medians of repeats")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"benchmark": "per-frame stage latency, one stream", "machine": machine, "rows": rows,
-                               "sum_median_ms": total, "paper_ms": PAPER_MS}, indent=2) + "\n")
+    out.write_text(json.dumps({"benchmark": "per-frame stage latency, one stream", "machine": machine,
+                               "load_before": load_before, "load_after": load_after, "rows": rows,
+                               "sum_median_ms_tight_loop": total, "paper_ms": PAPER_MS}, indent=2) + "\n")
     print(f"wrote {out} ({machine['cpu']}, jax {machine['jax']} on {machine['backend']})")
 
 
