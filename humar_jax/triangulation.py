@@ -137,11 +137,10 @@ def _relative_det(M: jax.Array) -> jax.Array:
 
 def _dlt_rows(rig: cameras.CameraRig, uv_px: jax.Array) -> jax.Array:
     """DLT rows ``(..., V, 2, 4)`` from pixels ``(..., V, 2)`` (Pose2Sim's rows / mean focal)."""
-    K = rig.K
-    fx, fy, s, cx, cy = K[:, 0, 0], K[:, 1, 1], K[:, 0, 1], K[:, 0, 2], K[:, 1, 2]
+    fx, fy, s = rig.K[:, 0, 0], rig.K[:, 1, 1], rig.K[:, 0, 1]
     f_ref = jnp.mean(jnp.concatenate([fx, fy]))
-    yn = (uv_px[..., 1] - cy) / fy
-    xn = (uv_px[..., 0] - cx - s * yn) / fx
+    xy_n = cameras.normalised_from_px(rig.K, uv_px)
+    xn, yn = xy_n[..., 0], xy_n[..., 1]
     M = jnp.concatenate([rig.R_cam_world, rig.t_cam_world_m[:, :, None]], axis=-1)  # (V, 3, 4)
     ru = M[:, 0] - xn[..., None] * M[:, 2]
     rv = M[:, 1] - yn[..., None] * M[:, 2]
@@ -162,11 +161,8 @@ def _pinhole_px(rig: cameras.CameraRig, p_world_m: jax.Array) -> tuple[jax.Array
     p_cam = jnp.einsum("vij,...j->...vi", rig.R_cam_world, p_world_m) + rig.t_cam_world_m
     z = p_cam[..., 2]
     z_safe = jnp.where(jnp.abs(z) > 1e-12, z, 1e-12)
-    x, y = p_cam[..., 0] / z_safe, p_cam[..., 1] / z_safe
-    K = rig.K
-    u = K[:, 0, 0] * x + K[:, 0, 1] * y + K[:, 0, 2]
-    v = K[:, 1, 1] * y + K[:, 1, 2]
-    return jnp.stack([u, v], axis=-1), z
+    xy = jnp.stack([p_cam[..., 0] / z_safe, p_cam[..., 1] / z_safe], axis=-1)
+    return cameras.px_from_normalised(rig.K, xy), z
 
 
 def _null_vector_points(rows: jax.Array, w: jax.Array) -> tuple[jax.Array, jax.Array]:

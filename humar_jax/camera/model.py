@@ -98,12 +98,29 @@ def project(rig: CameraRig, p_world_m: jax.Array) -> tuple[jax.Array, jax.Array]
     z = p_cam[..., 2]
     safe_z = jnp.where(jnp.abs(z) > 1e-12, z, 1e-12)
     xy = p_cam[..., :2] / safe_z[..., None]
-    xy_d = distort_normalised(xy, rig.dist)
-    fx, fy = rig.K[:, 0, 0], rig.K[:, 1, 1]
-    cx, cy, skew = rig.K[:, 0, 2], rig.K[:, 1, 2], rig.K[:, 0, 1]
-    u = fx * xy_d[..., 0] + skew * xy_d[..., 1] + cx
-    v = fy * xy_d[..., 1] + cy
-    return jnp.stack([u, v], axis=-1), z
+    return px_from_normalised(rig.K, distort_normalised(xy, rig.dist)), z
+
+
+def normalised_from_px(K: jax.Array, uv_px: jax.Array) -> jax.Array:
+    """Pixels ``(..., 2)`` -> normalised pinhole coordinates ``K^-1 (u, v, 1)`` ``(..., 2)``.
+
+    The one place the intrinsics are inverted. ``K`` is ``(..., 3, 3)``, its leading axes
+    broadcasting against ``uv_px``'s (``(V, 3, 3)`` for ``(..., V, 2)``; ``K[:, None]`` for
+    ``(..., V, N, 2)``); skew is honoured.
+    """
+    fx, fy, skew, cx, cy = K[..., 0, 0], K[..., 1, 1], K[..., 0, 1], K[..., 0, 2], K[..., 1, 2]
+    y = (uv_px[..., 1] - cy) / fy
+    x = (uv_px[..., 0] - cx - skew * y) / fx
+    return jnp.stack([x, y], axis=-1)
+
+
+def px_from_normalised(K: jax.Array, xy: jax.Array) -> jax.Array:
+    """Normalised coordinates ``(..., 2)`` -> pixels ``K (x, y, 1)`` ``(..., 2)``; ``K`` as in
+    :func:`normalised_from_px`."""
+    fx, fy, skew, cx, cy = K[..., 0, 0], K[..., 1, 1], K[..., 0, 1], K[..., 0, 2], K[..., 1, 2]
+    u = fx * xy[..., 0] + skew * xy[..., 1] + cx
+    v = fy * xy[..., 1] + cy
+    return jnp.stack([u, v], axis=-1)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -335,13 +352,6 @@ def undistort_points(rig: CameraRig, uv_px: jax.Array, iterations: int = 10,
         has_points_axis = uv.ndim >= 3 and uv.shape[-3] == V
     axis = -3 if has_points_axis else -2
     assert uv.ndim >= -axis and uv.shape[axis] == V, f"uv_px {uv.shape} has no view axis of size {V}"
-    expand = (lambda a: a[:, None]) if has_points_axis else (lambda a: a)
-    fx, fy = expand(rig.K[:, 0, 0]), expand(rig.K[:, 1, 1])
-    cx, cy, skew = expand(rig.K[:, 0, 2]), expand(rig.K[:, 1, 2]), expand(rig.K[:, 0, 1])
-    y = (uv[..., 1] - cy) / fy
-    x = (uv[..., 0] - cx - skew * y) / fx
+    K = rig.K[:, None] if has_points_axis else rig.K
     dist = rig.dist[:, None, :] if has_points_axis else rig.dist
-    xy = undistort_normalised(jnp.stack([x, y], axis=-1), dist, iterations)
-    u = fx * xy[..., 0] + skew * xy[..., 1] + cx
-    v = fy * xy[..., 1] + cy
-    return jnp.stack([u, v], axis=-1)
+    return px_from_normalised(K, undistort_normalised(normalised_from_px(K, uv), dist, iterations))

@@ -10,8 +10,8 @@ that ends in empty cells.
 
 Axis conventions. The library's world frame is **Z up**. OpenSim, Pose2Sim and OpenCap write **Y
 up**; Pose2Sim's files satisfy ``TRC (x, y, z) = world (y, z, x)``. The map between them is the
-cyclic permutation :func:`world_from_yup` / :func:`yup_from_world` (a proper rotation, so
-handedness is kept). :func:`read_trc_world` returns world-frame metres whatever the file's axis
+cyclic permutation ``world_from_yup`` / :func:`yup_from_world` (a proper rotation, so
+handedness is kept; :func:`humar_jax.conventions.world_from_file` is the general map for any up axis). :func:`read_trc_world` returns world-frame metres whatever the file's axis
 convention and units; the up axis is detected from the marker names when not given.
 """
 
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from humar_jax.conventions import LENGTH_UNITS_M, world_from_yup, yup_from_world
+from humar_jax.conventions import LENGTH_UNITS_M, world_from_file, yup_from_world
 from humar_jax.errors import InputFileError
 
 
@@ -168,13 +168,9 @@ def read_trc_world(path: str | Path, up: str | None = None) -> tuple[Trc, np.nda
                 "pass the convention explicitly (--up y or --up z)"
             )
     up = up.lower()
-    if up == "y":
-        p_world = world_from_yup(xyz_m)
-    elif up == "z":
-        p_world = xyz_m
-    else:
+    if up not in ("y", "z"):
         raise InputFileError(f"{path}: unsupported up axis {up!r}; only Y-up and Z-up TRCs are read")
-    return trc, p_world, up
+    return trc, world_from_file(xyz_m, up), up
 
 
 def write_trc(
