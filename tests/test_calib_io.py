@@ -12,7 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from humar_jax.camera.io import read_calibration, read_qca, write_calibration_opencv, write_calibration_toml
+from humar_jax.camera.io import (read_calibration, read_calibration_file, read_calibration_world, read_qca,
+                                 write_calibration_opencv, write_calibration_toml)
 from humar_jax.camera.model import default_stereo_rig, make_rig, project
 from humar_jax.errors import CalibrationError, InputFileError
 
@@ -150,7 +151,10 @@ def test_opencv_stereo_pair_from_stereocalibrate(tmp_path, units):
         if units == "mm":
             with pytest.raises(CalibrationError, match="--units mm"):
                 read_calibration(path)
-        back = read_calibration(path, units=units)
+        with pytest.raises(CalibrationError, match="camera cam_01's frame"):  # not Z-up: tests/test_world.py
+            read_calibration(path, units=units)
+        back, world = read_calibration_file(path, units=units)  # in the file's frame
+        assert world.camera_frame == 0 and world.up is None
         assert back.names == ("cam_01", "cam_02") and back.size_wh == ((1920, 1080), (1920, 1080))
         np.testing.assert_allclose(np.asarray(back.R_cam_world[0]), np.eye(3))
         # camera 1 is the world: a point in camera-1 coordinates projects as the original world point
@@ -196,7 +200,8 @@ def test_opencv_per_camera_layouts(tmp_path, toml_path):
         fs.write("camera_matrix", n["K"][0])
         fs.write("distortion_coefficients", n["dist"][0].reshape(5, 1))
         fs.release()
-        one = read_calibration(path)
+        one, world = read_calibration_file(path)  # its frame is the world: read_calibration refuses it
+        assert world.camera_frame == 0
         assert one.size_wh == ((1088, 1920),)
         np.testing.assert_array_equal(np.asarray(one.K[0]), n["K"][0])
         # a rational (8-term) model is refused
@@ -218,9 +223,9 @@ def test_panoptic_projection_matches_cv2(shared_data):
             joints.append(j[j[:, 3] > 0.1, :3])
     p_cm = np.concatenate(joints)
     with jax.enable_x64(True):
-        rig = read_calibration(calib_path)
+        rig, frame = read_calibration_world(calib_path)  # Panoptic's y-down cm -> Z-up metres
         assert rig.num_views == len(raw) == 31 and rig.names[0] == "00_00"
-        uv, depth = project_jit(rig, jnp.asarray(p_cm / 100.0))
+        uv, depth = project_jit(rig, jnp.asarray(frame.to_world(p_cm / 100.0)))
         uv = np.asarray(uv)
     for v, c in enumerate(raw):
         ref, _ = cv2.projectPoints(p_cm, cv2.Rodrigues(np.array(c["R"]))[0], np.array(c["t"], float),

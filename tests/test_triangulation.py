@@ -384,19 +384,20 @@ PANOPTIC_CAMERAS = ["00_02", "00_05", "00_07", "00_12", "00_17", "00_22"]
 
 
 def test_panoptic_hd_cameras_2px_noise(shared_data):
-    from humar_jax.camera.io import read_calibration
+    from humar_jax.camera.io import read_calibration_world
 
     seq = shared_data / "panoptic" / "160906_band2"
     calib = require(seq / "calibration_160906_band2.json")
     gt_files = sorted((seq / "hdPose3d_stage1_coco19").glob("body3DScene_*.json"))[:8]
     if not gt_files:
         pytest.skip("no Panoptic 3D ground truth files")
-    rig = read_calibration(calib, cameras=PANOPTIC_CAMERAS)
+    rig, frame = read_calibration_world(calib, cameras=PANOPTIC_CAMERAS)
     joints = []
     for f in gt_files:
         bodies = json.loads(f.read_text())["bodies"]
         j = np.asarray(bodies[0]["joints19"], float).reshape(19, 4)
-        joints.append(np.where(j[:, 3:] > 0.1, j[:, :3] * 0.01, np.nan))  # cm -> m; low GT confidence -> drop
+        # Panoptic's y-down cm -> the Z-up metre world; low GT confidence -> drop
+        joints.append(np.where(j[:, 3:] > 0.1, frame.to_world(j[:, :3] * 0.01), np.nan))
     p_gt = np.stack(joints)  # (T, 19, 3)
     rng = np.random.default_rng(9)
     # the ground truth through OpenCV's camera model (with the real lens distortion), then 2 px noise

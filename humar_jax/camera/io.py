@@ -4,7 +4,8 @@ Formats read by :func:`read_calibration` (chosen by the file name):
 
 * Pose2Sim TOML (``.toml``): one table per camera with ``size = [w, h]``, ``matrix`` (3x3),
   ``distortions`` (k1, k2, p1, p2[, k3]), ``rotation`` (Rodrigues, world->camera), ``translation``
-  (world->camera, metres), ``fisheye = false``; a ``[metadata]`` table is ignored.
+  (world->camera, metres), ``fisheye = false``; of a ``[metadata]`` table only ``world_up``,
+  ``floor_known`` and ``world_origin`` are read (written by humar-jax, see below).
 * Qualisys ``.qca.txt`` (XML): converted exactly as Pose2Sim's ``calib_qca_fun`` does (see
   :func:`read_qca`), so it gives the cameras of the ``.toml`` Pose2Sim writes from it.
 * OpenCV FileStorage (``.yml``, ``.yaml``, ``.xml``): a stereo pair ``K1 D1 K2 D2 R T`` as
@@ -12,14 +13,24 @@ Formats read by :func:`read_calibration` (chosen by the file name):
   ``names``, ``K_<name>``, ``dist_<name>``, ``Rot_<name>`` (3x3) or ``R_<name>`` (Rodrigues or 3x3),
   ``T_<name>``, optional ``size_<name>`` = ``[w, h]`` (EasyMocap / :func:`write_calibration_opencv`),
   or one camera's ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``
-  (OpenCV's calibration sample; identity extrinsics unless ``rvec``/``tvec`` are present).
+  (OpenCV's calibration sample; identity extrinsics unless ``rvec``/``tvec`` are present); read
+  by :mod:`humar_jax.camera.opencv_io`.
 * CMU Panoptic JSON (``calibration_*.json``): ``K``, ``distCoef`` (5), ``R``, ``t`` in centimetres;
-  HD cameras by default; converted to metres. The world frame is Panoptic's (y down), unchanged.
+  HD cameras by default; converted to metres.
 
 Units: lengths must be metres. ``units=None`` refuses a calibration whose cameras are more than
 :data:`MAX_CAMERA_DISTANCE_M` from the world origin (almost surely millimetres) and says to pass
 ``--units mm``; ``units="mm"`` / ``"cm"`` convert, ``units="m"`` accepts the file as metres without
 the check. Every rig is checked by :func:`~humar_jax.camera.model.validate_rig` (a non-rotation is refused).
+
+World frame (:mod:`humar_jax.camera.world`): every rig returned by :func:`read_calibration` is in the
+project's world, Z up, metres. Qualisys, Pose2Sim TOML and per-camera OpenCV files are Z-up with the
+floor at ``z = 0`` (checked: most cameras must look within 60 deg of the horizontal, not all may be
+below the floor); Panoptic (y down) is rotated by ``R_world_from_up("-y")``; a stereo pair's world is
+camera 1's frame and is refused unless ``world=WorldOptions(from_camera=1, floor_m=H)`` or
+``WorldOptions(up="-y")`` says how to make it Z-up; so is any file with a camera at the origin with
+identity rotation. ``world_up`` / ``floor_known`` metadata (TOML ``[metadata]``, OpenCV nodes) override
+the format's default; :meth:`WorldFrame.metadata` writes them.
 """
 
 from __future__ import annotations
@@ -34,15 +45,23 @@ from pathlib import Path
 import numpy as np
 
 from humar_jax.camera.model import CameraRig, make_rig, validate_rig
+from humar_jax.camera.opencv_io import dist5, read_opencv, write_calibration_opencv
+from humar_jax.camera.world import (FileWorld, WorldFrame, WorldOptions, file_world_from_metadata,
+                                    to_project_world, with_camera_frame_check)
 from humar_jax.errors import CalibrationError, InputFileError
+
+__all__ = ["read_calibration", "read_calibration_world", "read_calibration_file", "read_qca",
+           "write_calibration_toml", "write_calibration_opencv", "WorldOptions", "WorldFrame", "FileWorld"]
 
 #: A camera farther than this from the world origin means the file is not in metres.
 MAX_CAMERA_DISTANCE_M = 50.0
 UNIT_SCALE_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
-def read_calibration(path, units: str | None = None, cameras: list[str] | None = None) -> CameraRig:
-    """Read a calibration file (format from its name, see the module docstring) as a checked rig.
+def read_calibration(path, units: str | None = None, cameras: list[str] | None = None,
+                     world: WorldOptions | None = None) -> CameraRig:
+    """Read a calibration file (format from its name, see the module docstring) as a checked rig in
+    the project's world (Z up, metres); :func:`read_calibration_world` also returns how.
 
     Args:
         path: ``.toml``, ``.qca.txt``, ``.yml``/``.yaml``/``.xml`` or Panoptic ``.json``.
@@ -50,10 +69,39 @@ def read_calibration(path, units: str | None = None, cameras: list[str] | None =
             ``"m"``, ``"cm"`` or ``"mm"``. Qualisys (mm) and Panoptic (cm) files have known units
             and ignore ``None``.
         cameras: names of the cameras to keep, in that order (default: all; Panoptic: all HD).
+        world: what to do with the file's world (:class:`~humar_jax.camera.world.WorldOptions`;
+            default: what the format says, refusing a camera-frame world such as a stereo YAML's).
     Raises:
         InputFileError: missing, empty, truncated or malformed file (named in the message).
-        CalibrationError: unsupported model, wrong units, not a rotation, unknown camera name.
+        CalibrationError: unsupported model, wrong units, not a rotation, unknown camera name, a
+            world that is not (or does not look) Z-up without an option saying how to make it so.
+        ConfigError: inconsistent ``world`` options.
     """
+    return read_calibration_world(path, units, cameras, world)[0]
+
+
+def read_calibration_world(path, units: str | None = None, cameras: list[str] | None = None,
+                           world: WorldOptions | None = None) -> tuple[CameraRig, WorldFrame]:
+    """:func:`read_calibration` and the :class:`~humar_jax.camera.world.WorldFrame` it put the rig in."""
+    rig, file_world = _read_file(path, units, cameras)
+    rig, frame = to_project_world(rig, file_world, world, source=str(path))
+    if cameras is not None:
+        rig = _select(rig, cameras, Path(path))
+    return validate_rig(rig, source=str(path)), frame
+
+
+def read_calibration_file(path, units: str | None = None, cameras: list[str] | None = None
+                          ) -> tuple[CameraRig, FileWorld]:
+    """The rig in the *file's* frame (metres) and what the file says about that frame, without
+    converting or refusing it: for tools that only use the intrinsics or keep the extrinsics as they
+    are (``humar calibrate extrinsics``, ``--update``, ``show``)."""
+    rig, file_world = _read_file(path, units, cameras)
+    if cameras is not None:
+        rig = _select(rig, cameras, Path(path))
+    return validate_rig(rig, source=str(path)), file_world
+
+
+def _read_file(path, units, cameras) -> tuple[CameraRig, FileWorld]:
     path = Path(path)
     if units is not None and units not in UNIT_SCALE_TO_M:
         raise CalibrationError(f"unknown length unit {units!r}: use one of {sorted(UNIT_SCALE_TO_M)}")
@@ -62,14 +110,23 @@ def read_calibration(path, units: str | None = None, cameras: list[str] | None =
     if path.stat().st_size == 0:
         raise InputFileError(f"calibration file is empty: {path}")
     name = path.name.lower()
+    meta = {}
     if name.endswith(".qca.txt"):
         rig, known = read_qca(path), "m"
+        default = FileWorld("+z", True, "Qualisys' global frame (the L-frame on the floor)")
     elif name.endswith(".toml"):
-        rig, known = _read_pose2sim_toml(path), None
+        (rig, meta), known = _read_pose2sim_toml(path), None
+        default = FileWorld("+z", True, "Pose2Sim's world (the calibration object, on the floor)")
     elif name.endswith((".yml", ".yaml", ".xml")):
-        rig, known = _read_opencv(path), None
+        rig, layout, meta = read_opencv(path)
+        known = None
+        if layout == "stereo":
+            default = FileWorld(None, False, "camera cam_01's optical centre", camera_frame=0)
+        else:
+            default = FileWorld("+z", True, "the file's world (assumed Z-up, floor at z = 0)")
     elif name.endswith(".json"):
         rig, known = _read_panoptic_json(path, select_hd=cameras is None), "cm"
+        default = FileWorld("-y", True, "the Panoptic dome's origin (on its floor)")
     else:
         raise InputFileError(f"{path}: unknown calibration format; expected .toml (Pose2Sim), .qca.txt "
                              "(Qualisys), .yml/.yaml/.xml (OpenCV) or .json (CMU Panoptic)")
@@ -80,16 +137,18 @@ def read_calibration(path, units: str | None = None, cameras: list[str] | None =
             _refuse_millimetres(rig, path)
         else:
             rig = _scale(rig, UNIT_SCALE_TO_M[units])
-    if cameras is not None:
-        rig = _select(rig, cameras, path)
-    return validate_rig(rig, source=str(path))
+    rig = validate_rig(rig, source=str(path))
+    file_world = file_world_from_metadata(meta, default, str(path))
+    if "world_up" not in meta:
+        file_world = with_camera_frame_check(rig, file_world)
+    return rig, file_world
 
 
 # --------------------------------------------------------------------------------------------------
 # Pose2Sim TOML
 # --------------------------------------------------------------------------------------------------
 
-def _read_pose2sim_toml(path: Path) -> CameraRig:
+def _read_pose2sim_toml(path: Path) -> tuple[CameraRig, dict]:
     import cv2
 
     try:
@@ -127,7 +186,8 @@ def _read_pose2sim_toml(path: Path) -> CameraRig:
         T.append(_array(cam["translation"], (3,), where, "translation"))
         S.append(tuple(size))
         names.append(str(cam.get("name", key)))
-    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
+    meta = data.get("metadata", {})
+    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S), meta if isinstance(meta, dict) else {}
 
 
 def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -> Path:
@@ -225,135 +285,6 @@ def read_qca(path, binning_factor: int = 1, pose2sim_distortion: bool = True) ->
 
 
 # --------------------------------------------------------------------------------------------------
-# OpenCV FileStorage
-# --------------------------------------------------------------------------------------------------
-
-def _read_opencv(path: Path) -> CameraRig:
-    import cv2
-
-    try:
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except (cv2.error, SystemError) as exc:  # OpenCV's parser raises either on a truncated file
-        raise InputFileError(f"{path}: not a valid OpenCV FileStorage file ({str(exc).strip()}); "
-                             "is it truncated?") from None
-    if not fs.isOpened():
-        raise InputFileError(f"{path}: OpenCV cannot open it as a FileStorage YAML/XML file")
-    try:
-        def mat(key, required=True):
-            node = fs.getNode(key)
-            if node.empty() or node.isNone():
-                if required:
-                    raise InputFileError(f"{path}: missing node {key!r}")
-                return None
-            if node.isInt() or node.isReal():
-                return np.array([node.real()])
-            if node.isSeq():  # a plain sequence rather than an !!opencv-matrix
-                items = [node.at(i) for i in range(node.size())]
-                if not all(it.isInt() or it.isReal() for it in items):
-                    raise InputFileError(f"{path}: node {key!r} is not a sequence of numbers")
-                return np.array([it.real() for it in items])
-            m = node.mat() if node.isMap() else None
-            if m is None:
-                raise InputFileError(f"{path}: node {key!r} is not a matrix of numbers")
-            return np.asarray(m, dtype=np.float64)
-
-        def size(suffix=""):
-            for k in (f"size{suffix}", f"image_size{suffix}", f"imageSize{suffix}"):
-                m = mat(k, required=False)
-                if m is not None and m.size == 2:
-                    return tuple(m.reshape(2))
-            w, h = mat(f"W{suffix}", False), mat(f"H{suffix}", False)
-            if w is None and not suffix:
-                w, h = mat("image_width", False), mat("image_height", False)
-            if w is not None and h is not None:
-                return float(w.reshape(-1)[0]), float(h.reshape(-1)[0])
-            return None
-
-        def rotation(m, key):
-            if m.size == 3:
-                return cv2.Rodrigues(m.reshape(3))[0]
-            if m.size == 9:
-                return m.reshape(3, 3)
-            raise InputFileError(f"{path}: node {key!r} must be a Rodrigues vector (3) or a 3x3 matrix")
-
-        if not fs.getNode("K1").empty():  # stereo pair: camera 1 defines the world
-            K = [mat("K1"), mat("K2")]
-            D = [_dist5(mat("D1"), path, "D1"), _dist5(mat("D2"), path, "D2")]
-            R = [np.eye(3), rotation(mat("R"), "R")]
-            T = [np.zeros(3), mat("T").reshape(3)]
-            names, S = ["cam_01", "cam_02"], [size("1") or size(), size("2") or size()]
-        elif not fs.getNode("names").empty():
-            node = fs.getNode("names")
-            names = [node.at(i).string() for i in range(node.size())]
-            K, D, R, T, S = [], [], [], [], []
-            for n in names:
-                K.append(mat(f"K_{n}"))
-                d = mat(f"dist_{n}", False)
-                D.append(_dist5(d if d is not None else mat(f"D_{n}"), path, f"dist_{n}"))
-                rot = mat(f"Rot_{n}", False)
-                R.append(rot.reshape(3, 3) if rot is not None else rotation(mat(f"R_{n}"), f"R_{n}"))
-                T.append(mat(f"T_{n}").reshape(3))
-                S.append(size(f"_{n}"))
-        elif not fs.getNode("camera_matrix").empty():
-            names = ["cam_01"]
-            K = [mat("camera_matrix")]
-            D = [_dist5(mat("distortion_coefficients"), path, "distortion_coefficients")]
-            rv, tv = mat("rvec", False), mat("tvec", False)
-            R = [rotation(rv, "rvec") if rv is not None else np.eye(3)]
-            T = [tv.reshape(3) if tv is not None else np.zeros(3)]
-            S = [size()]
-        else:
-            raise InputFileError(f"{path}: no known layout: expected a stereo pair (K1, D1, K2, D2, R, T), "
-                                 "per-camera nodes (names, K_<name>, dist_<name>, R_<name>/Rot_<name>, "
-                                 "T_<name>) or camera_matrix + distortion_coefficients")
-    except (cv2.error, SystemError) as exc:
-        raise InputFileError(f"{path}: malformed OpenCV FileStorage content ({str(exc).strip()})") from None
-    finally:
-        fs.release()
-    for i, k in enumerate(K):
-        if k.shape != (3, 3):
-            raise InputFileError(f"{path}: camera {names[i]!r}: K must be 3x3, got {k.shape}")
-    # image size unknown -> twice the principal point (as Pose2Sim does for EasyMocap files)
-    S = [s if s is not None else (2 * k[0, 2] + 1, 2 * k[1, 2] + 1) for s, k in zip(S, K)]
-    return make_rig(np.stack(K), np.stack(D), np.stack(R), np.stack(T), names, S)
-
-
-def write_calibration_opencv(path, rig: CameraRig) -> Path:
-    """Write ``rig`` as OpenCV FileStorage (YAML or XML by extension): ``names``, ``K_<n>``,
-    ``dist_<n>`` (1x5), ``Rot_<n>`` (3x3), ``R_<n>`` (Rodrigues 3x1), ``T_<n>`` (3x1, metres),
-    ``size_<n>`` (``[w, h]``)."""
-    import cv2
-
-    path = Path(path)
-    validate_rig(rig)
-    names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
-    tmp = path.with_name(path.name + ".tmp" + path.suffix)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
-    fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
-    if not fs.isOpened():
-        raise InputFileError(f"cannot write {path} (is its folder writable?)")
-    fs.startWriteStruct("names", cv2.FILE_NODE_SEQ)
-    for n in names:
-        fs.write("", n)
-    fs.endWriteStruct()
-    for i, n in enumerate(names):
-        R = np.asarray(rig.R_cam_world[i], np.float64)
-        fs.write(f"K_{n}", np.asarray(rig.K[i], np.float64))
-        fs.write(f"dist_{n}", np.asarray(rig.dist[i], np.float64).reshape(1, 5))
-        fs.write(f"Rot_{n}", R)
-        fs.write(f"R_{n}", cv2.Rodrigues(R)[0])
-        fs.write(f"T_{n}", np.asarray(rig.t_cam_world_m[i], np.float64).reshape(3, 1))
-        if rig.size_wh:
-            fs.write(f"size_{n}", np.asarray(rig.size_wh[i], np.float64).reshape(1, 2))
-    fs.release()
-    tmp.replace(path)
-    return path
-
-
-# --------------------------------------------------------------------------------------------------
 # CMU Panoptic
 # --------------------------------------------------------------------------------------------------
 
@@ -375,7 +306,7 @@ def _read_panoptic_json(path: Path, select_hd: bool) -> CameraRig:
         try:
             names.append(str(c["name"]))
             K.append(np.asarray(c["K"], dtype=float).reshape(3, 3))
-            D.append(_dist5(np.asarray(c["distCoef"], dtype=float), path, f"{c['name']}.distCoef"))
+            D.append(dist5(np.asarray(c["distCoef"], dtype=float), path, f"{c['name']}.distCoef"))
             R.append(np.asarray(c["R"], dtype=float).reshape(3, 3))
             T.append(np.asarray(c["t"], dtype=float).reshape(3))
             S.append(tuple(np.asarray(c["resolution"], dtype=float).reshape(2)))
@@ -415,17 +346,6 @@ def _select(rig: CameraRig, cameras, path: Path) -> CameraRig:
         raise CalibrationError(f"{path}: no camera named {', '.join(map(repr, unknown))}; "
                                f"available: {', '.join(rig.names)}")
     return rig.select([index[c] for c in cameras])
-
-
-def _dist5(d, path, key) -> np.ndarray:
-    d = np.asarray(d, dtype=float).reshape(-1)
-    if d.size < 4:
-        raise InputFileError(f"{path}: {key} must have at least 4 distortion terms, got {d.size}")
-    if d.size > 5 and np.any(d[5:] != 0):
-        raise CalibrationError(f"{path}: {key} has {d.size} distortion terms with non-zero rational / "
-                               "thin-prism coefficients; only (k1, k2, p1, p2, k3) are supported. "
-                               "Recalibrate without CALIB_RATIONAL_MODEL / CALIB_THIN_PRISM_MODEL.")
-    return np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
 
 
 def _numeric(value) -> bool:

@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from humar_jax.commands._world import add_world_arguments, world_options
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="calib_action", metavar="ACTION")
@@ -68,11 +70,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.add_argument("dst", help="output: .toml (Pose2Sim) or .yml/.yaml/.xml (OpenCV)")
     p.add_argument("--units", choices=("m", "cm", "mm"), help="length unit of the input")
     p.add_argument("--cameras", nargs="+", help="cameras to keep, in this order")
+    add_world_arguments(p)
     p.set_defaults(func=run_convert)
 
-    p = sub.add_parser("show", help="print a calibration's cameras (intrinsics, positions)")
+    p = sub.add_parser("show", help="print a calibration's cameras (intrinsics, positions) and its world frame")
     p.add_argument("src")
     p.add_argument("--units", choices=("m", "cm", "mm"), help="length unit of the input")
+    add_world_arguments(p)
     p.set_defaults(func=run_show)
 
 
@@ -107,7 +111,7 @@ def _print_table(rig, rms=None, file=None) -> None:
 def run_intrinsics(args) -> int:
     import numpy as np
 
-    from humar_jax.camera.io import read_calibration, write_calibration_toml
+    from humar_jax.camera.io import read_calibration_file, write_calibration_toml
     from humar_jax.camera.model import make_rig
     from humar_jax.camera.checkerboard import IntrinsicsConfig, calibrate_intrinsics, list_images
     from humar_jax.errors import ConfigError
@@ -116,7 +120,8 @@ def run_intrinsics(args) -> int:
     cfg = IntrinsicsConfig(fix_k3=not args.fit_k3, fix_principal_point=args.fix_principal_point,
                            fix_aspect_ratio=args.fix_aspect_ratio, detect_max_px=args.detect_max_px,
                            min_images=args.min_images, progress=sys.stderr.isatty())
-    base = read_calibration(args.update, units=args.units) if args.update else None
+    # the extrinsics of --update are kept as they are, in its world (recorded in the metadata)
+    base, base_world = read_calibration_file(args.update, units=args.units) if args.update else (None, None)
     if args.names and len(args.names) != len(args.images):
         raise ConfigError(f"{len(args.images)} image folders but {len(args.names)} --names")
     names = list(args.names or (base.names[: len(args.images)] if base else
@@ -149,7 +154,8 @@ def run_intrinsics(args) -> int:
             K[i], D[i], sizes[i] = r.K, r.dist, r.size_wh
         rig = make_rig(K, D, base.R_cam_world, base.t_cam_world_m, base.names, sizes)
     rms = {n: r.rms_px for n, r in results.items()}
-    write_calibration_toml(args.out, rig, metadata={"intrinsics_rms_px": float(np.mean(list(rms.values())))})
+    write_calibration_toml(args.out, rig, metadata={"intrinsics_rms_px": float(np.mean(list(rms.values()))),
+                                                    **(base_world.metadata() if base_world else {})})
     _print_table(rig, rms)
     if base is None:
         print(f"wrote {args.out} (extrinsics not calibrated yet: run `humar calibrate extrinsics`)")
@@ -163,12 +169,12 @@ def run_extrinsics(args) -> int:
 
     import numpy as np
 
-    from humar_jax.camera.io import read_calibration, write_calibration_toml
+    from humar_jax.camera.io import read_calibration_file, write_calibration_toml
     from humar_jax.camera.model import make_rig
     from humar_jax.camera.checkerboard import extrinsics_from_board_image, read_correspondences, solve_extrinsics
     from humar_jax.errors import ConfigError
 
-    base = read_calibration(args.calib, units=args.units)
+    base, _ = read_calibration_file(args.calib, units=args.units)  # its intrinsics; the new poses define the world
     out = args.out or (args.calib if str(args.calib).endswith(".toml") else None)
     if out is None:
         raise ConfigError("--out is required when --calib is not a .toml file")
@@ -198,25 +204,35 @@ def run_extrinsics(args) -> int:
 
 
 def run_convert(args) -> int:
-    from humar_jax.camera.io import read_calibration, write_calibration_opencv, write_calibration_toml
+    from humar_jax.camera.io import read_calibration_world, write_calibration_opencv, write_calibration_toml
 
     from humar_jax.errors import ConfigError
 
     dst = str(args.dst).lower()
     if not dst.endswith((".toml", ".yml", ".yaml", ".xml")):
         raise ConfigError(f"{args.dst}: the output must end with .toml (Pose2Sim) or .yml/.yaml/.xml (OpenCV)")
-    rig = read_calibration(args.src, units=args.units, cameras=args.cameras)
-    if dst.endswith(".toml"):
-        write_calibration_toml(args.dst, rig)
-    else:
-        write_calibration_opencv(args.dst, rig)
+    # written in the project's world (converted or refused like every reader), which the metadata records
+    rig, frame = read_calibration_world(args.src, units=args.units, cameras=args.cameras, world=world_options(args))
+    write = write_calibration_toml if dst.endswith(".toml") else write_calibration_opencv
+    write(args.dst, rig, metadata=frame.metadata())
     _print_table(rig)
+    print(frame.describe())
     print(f"wrote {args.dst}")
     return 0
 
 
 def run_show(args) -> int:
-    from humar_jax.camera.io import read_calibration
+    """The cameras in the project's world; a file whose world would be refused is shown in its own frame."""
+    from humar_jax.camera.io import read_calibration_file
+    from humar_jax.camera.world import to_project_world
+    from humar_jax.errors import CalibrationError
 
-    _print_table(read_calibration(args.src, units=args.units))
+    rig, file_world = read_calibration_file(args.src, units=args.units)
+    try:
+        rig, frame = to_project_world(rig, file_world, world_options(args), source=str(args.src))
+        _print_table(rig)
+        print(frame.describe())
+    except CalibrationError as exc:
+        _print_table(rig)
+        print(f"world: the file's own frame (origin: {file_world.origin}), NOT the project's: {exc}")
     return 0

@@ -11,6 +11,8 @@ import argparse
 import sys
 import warnings
 
+from humar_jax.commands._world import add_world_arguments, world_options
+
 #: Frames triangulated per jitted call (the last chunk is padded, so one compilation serves all).
 CHUNK_FRAMES = 256
 
@@ -26,7 +28,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--person", type=int, default=0, help="index in each file's 'people' list (default 0)")
     parser.add_argument("--units", choices=("m", "cm", "mm"), default=None,
                         help="length unit of the calibration translations (default: metres, a millimetre file is refused)")
-    parser.add_argument("--up", choices=("y", "z"), default="y", help="TRC axis convention (default y, as Pose2Sim/OpenSim)")
+    parser.add_argument("--up", choices=("y", "z"), default="y",
+                        help="axes of the output TRC: y (default, Pose2Sim/OpenSim) or z (the world's); for "
+                             "the calibration's up axis see --calib-up")
     parser.add_argument("--rate", type=float, default=60.0, help="frame rate of the TRC, Hz (default 60, Pose2Sim's fallback)")
     g = parser.add_argument_group("triangulation (Pose2Sim [triangulation] settings and defaults)")
     g.add_argument("--likelihood-threshold", type=float, default=0.3,
@@ -44,6 +48,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         "swaps of a close stereo pair (default inf = off, as Pose2Sim)")
     g.add_argument("--refine-steps", type=int, default=0,
                    help="Gauss-Newton steps on the reprojection error with distortion (default 0 = Pose2Sim)")
+    add_world_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -125,7 +130,7 @@ def _quality_warnings(args, rig, valid, used) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from humar_jax import skeletons
-    from humar_jax.camera.io import read_calibration
+    from humar_jax.camera.io import read_calibration_world
     from humar_jax.io import openpose_json
     from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
@@ -136,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyError as exc:
         raise ConfigError(str(exc.args[0])) from None
     _check_args(args)
-    rig = read_calibration(args.calib, units=args.units)
+    rig, frame = read_calibration_world(args.calib, units=args.units, world=world_options(args))
     V = rig.num_views
     if len(args.pose) != V:
         raise ConfigError(f"{args.calib} holds {V} cameras ({', '.join(rig.names)}) but {len(args.pose)} pose "
@@ -170,6 +175,11 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise InputFileError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     _print_summary(args, rig, valid, reproj, used, p_out, interpolated)
+    print(f"  {frame.describe()}")
+    if not frame.floor_known:
+        print(f"warning: the floor of {args.calib} is unknown: z = 0 is at {frame.origin}, so heights in {args.out} "
+              "(and pelvis_ty after IK) are not above the floor; give --world-from-camera N --floor H, or put the "
+              "lowest marker on the floor later with `humar augment --feet-on-floor`", file=sys.stderr)
     for message in _quality_warnings(args, rig, valid, used):
         print(f"warning: {message}", file=sys.stderr)
     return 0
