@@ -25,8 +25,8 @@ the check. Every rig is checked by :func:`~humar_jax.camera.model.validate_rig` 
 
 World frame (:mod:`humar_jax.camera.world`): every rig returned by :func:`read_calibration` is in the
 project's world, Z up, metres. Qualisys, Pose2Sim TOML and per-camera OpenCV files are Z-up with the
-floor at ``z = 0`` (checked: most cameras must look within 60 deg of the horizontal, not all may be
-below the floor); Panoptic (y down) is rotated by ``R_world_from_up("-y")``; a stereo pair's world is
+floor at ``z = 0`` (checked: most cameras must look within 60 deg of the horizontal, none may be
+more than 0.1 m below the floor); Panoptic (y down) is rotated by ``R_world_from_up("-y")``; a stereo pair's world is
 camera 1's frame and is refused unless ``world=WorldOptions(from_camera=1, floor_m=H)`` or
 ``WorldOptions(up="-y")`` says how to make it Z-up; so is any file with a camera at the origin with
 identity rotation. ``world_up`` / ``floor_known`` metadata (TOML ``[metadata]``, OpenCV nodes) override
