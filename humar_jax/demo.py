@@ -5,10 +5,12 @@ mean anthropometry performs cued actions in front of the paper's stereo rig (two
 apart, parallel axes). Ground truth exists for every intermediate quantity, so each stage's error
 is measured against it:
 
-1. body model + FK -> ground-truth keypoints, markers, joint angles;
+1. the subject's generator body (:mod:`humar_jax.synth.genbody`: not the fitting model; other
+   segment lengths and joint centres, misplaced markers, soft-tissue artefact, two-segment trunk,
+   moving shoulder girdle) -> ground-truth keypoints, markers, joint angles;
 2. projection into the two cameras + the documented 2D detector noise model;
 3. confidence-weighted triangulation -> 3D keypoints (error vs ground truth, mm);
-4. the OpenCap LSTM augmenter (streaming) -> 43 anatomical markers (error vs the model's, mm);
+4. the OpenCap LSTM augmenter (streaming) -> 43 anatomical markers (error vs the true ones, mm);
 5. subject calibration on the first standing second + warm-started IK -> 22 joint angles
    (error vs ground truth, degrees).
 
@@ -112,7 +114,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     from humar_jax import triangulation
     from humar_jax.augmenter import net as augmenter
     from humar_jax.body.dofs import DOF_NAMES
-    from humar_jax.body.model import MARKER_NAMES, default_model
+    from humar_jax.body.model import MARKER_NAMES
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import write_trc
     from humar_jax.ik.run import run_ik
@@ -150,8 +152,8 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     )
     timings["augment_s"] = time.perf_counter() - t0
     aug_err = np.linalg.norm(markers - markers_gt, axis=-1)
-    # reference: the augmenter on ground-truth keypoints isolates the marker-placement mismatch
-    # between OpenCap's training markers and this body model's
+    # reference: the augmenter on ground-truth keypoints isolates the mismatch between OpenCap's
+    # training markers and this subject's (generator body) markers
     markers_clean = np.asarray(
         augmenter.augment_sequence(aug, jnp.asarray(kp_gt, jnp.float32), subject.height_m, subject.mass_kg),
         np.float64,
@@ -167,9 +169,11 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
                 static=(0, n_static), rescale=False, progress=True)  # causal: no whole-trial rescaling
     timings["ik_s"] = time.perf_counter() - t0
     rmse_deg = _rmse_deg(ik.q_rad, q_gt)
-    # reference: IK on the ground-truth markers of the true model isolates the solver's own error
-    ik_ref = run_ik(markers_gt, list(MARKER_NAMES), time_s,
-                    model=default_model(subject.height_m, subject.mass_kg), rescale=False)
+    # reference: calibration + IK on the generator's true (skin) markers isolate what the fitting
+    # model cannot represent (joint-centre and placement errors, soft-tissue artefact, trunk and
+    # shoulder girdle; synth/genbody.py): nonzero by design, no longer an inverse crime
+    ik_ref = run_ik(markers_gt, list(MARKER_NAMES), time_s, height_m=subject.height_m,
+                    mass_kg=subject.mass_kg, static=(0, n_static), rescale=False)
     rmse_ref_deg = _rmse_deg(ik_ref.q_rad, q_gt)
 
     # files
@@ -182,12 +186,14 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
         "subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg, "sex": subject.sex},
         "frames": int(len(time_s)),
         "triangulation": {**_err_stats_mm(tri_err), "valid_fraction": float(np.mean(np.asarray(tri.valid)))},
-        "augmenter_vs_model_markers": _err_stats_mm(aug_err),
-        "augmenter_on_true_keypoints_vs_model_markers": _err_stats_mm(aug_err_clean),
+        "augmenter_vs_true_markers": _err_stats_mm(aug_err),
+        "augmenter_on_true_keypoints_vs_true_markers": _err_stats_mm(aug_err_clean),
         "ik_marker_rms": _err_stats_mm(ik.residual_rms_m),
         "ik_joint_angle_rmse_deg": {n: float(v) for n, v in zip(DOF_NAMES, rmse_deg)},
         "ik_joint_angle_rmse_deg_mean": float(np.nanmean(rmse_deg)),
+        "ik_on_true_markers_joint_angle_rmse_deg": {n: float(v) for n, v in zip(DOF_NAMES, rmse_ref_deg)},
         "ik_on_true_markers_joint_angle_rmse_deg_mean": float(np.nanmean(rmse_ref_deg)),
+        "ik_on_true_markers_marker_rms": _err_stats_mm(ik_ref.residual_rms_m),
         "timings_s": timings,
     }
     (out / "demo_metrics.json").write_text(json.dumps(metrics, indent=2))
@@ -197,22 +203,28 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
 
 
 def _print(m: dict, out: Path) -> None:
-    tri, aug, rms = m["triangulation"], m["augmenter_vs_model_markers"], m["ik_marker_rms"]
+    tri, aug, rms = m["triangulation"], m["augmenter_vs_true_markers"], m["ik_marker_rms"]
     rm = m["ik_joint_angle_rmse_deg"]
     print(f"\nhumar demo: {m['frames']} frames at {m['config']['rate_hz']:g} Hz, subject "
           f"{m['subject']['height_m']:.2f} m / {m['subject']['mass_kg']:.0f} kg, default stereo rig\n")
     print(f"{'stage':<44}{'median':>10}{'p95':>10}")
     print(f"{'triangulated keypoints vs ground truth (mm)':<44}{tri['median_mm']:>10.1f}{tri['p95_mm']:>10.1f}"
           f"   ({100 * tri['valid_fraction']:.1f} % triangulated)")
-    print(f"{'augmented markers vs model markers (mm)':<44}{aug['median_mm']:>10.1f}{aug['p95_mm']:>10.1f}")
-    ref = m["augmenter_on_true_keypoints_vs_model_markers"]
+    print(f"{'augmented markers vs true markers (mm)':<44}{aug['median_mm']:>10.1f}{aug['p95_mm']:>10.1f}")
+    ref = m["augmenter_on_true_keypoints_vs_true_markers"]
     print(f"{'  same, augmenter fed true keypoints (mm)':<44}{ref['median_mm']:>10.1f}{ref['p95_mm']:>10.1f}")
     print(f"{'IK marker RMS per frame (mm)':<44}{rms['median_mm']:>10.1f}{rms['p95_mm']:>10.1f}")
+    ref = m["ik_on_true_markers_marker_rms"]
+    print(f"{'  same, IK on the true markers (mm)':<44}{ref['median_mm']:>10.1f}{ref['p95_mm']:>10.1f}")
     print(f"\njoint-angle RMSE vs ground truth (deg), mean over 22 DoF: {m['ik_joint_angle_rmse_deg_mean']:.1f} "
           f"(IK alone, on the true markers: {m['ik_on_true_markers_joint_angle_rmse_deg_mean']:.2f})")
     for side in ("r", "l"):
         keys = [k for k in rm if k.endswith("_" + side)]
         print("  " + "  ".join(f"{k[:-2]} {rm[k]:.1f}" for k in keys))
+    ra = m["ik_on_true_markers_joint_angle_rmse_deg"]
+    print("IK alone, on the true markers (deg):  " + "  ".join(f"{k} {ra[k]:.1f}" for k in ra if not k.endswith(("_r", "_l"))))
+    for side in ("r", "l"):
+        print("  " + "  ".join(f"{k[:-2]} {ra[k]:.1f}" for k in ra if k.endswith("_" + side)))
     t = m["timings_s"]
     print(f"\ntimes: synthesis {t['synthesise_s']:.1f} s, triangulation {t['triangulate_s']:.2f} s, "
           f"augmenter {t['augment_s']:.2f} s, IK {t['ik_s']:.1f} s (first calls include JIT compilation)")

@@ -29,13 +29,15 @@ from humar_jax.body.model import MARKER_NAMES
 from humar_jax.body.topology import JOINT_NAMES
 from humar_jax.synth import actions as A
 from humar_jax.synth import rigs
+from humar_jax.synth.genbody import subject_body
 from humar_jax.synth.render import RenderConfig, internal_factor, render_trial
 from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
 
 SCHEMA = "humar-s"
-SCHEMA_VERSION = 1
+#: 2 (2026-12-15): rendered from a per-subject generator body (synth/genbody.py), not the fitting model.
+SCHEMA_VERSION = 2
 UNITS = {
     "time_s": "s", "q_rad": "rad", "root": "OpenSim pelvis coordinates: m (tx, ty, tz, Y-up ground), rad (tilt, list, rotation)",
     "keypoints_world_m": "m, world Z-up", "markers_world_m": "m, world Z-up", "joint_centres_world_m": "m, world Z-up",
@@ -127,7 +129,9 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
         world_frame="Z up, metres; the rig looks along -Y; a subject facing +Y faces the cameras",
         rig=render.rig, calibration=_rig_json(rigs.static_rig(render.rig)),
         session_config=_jsonable(dataclasses.asdict(config)), noise_config=_jsonable(dataclasses.asdict(render.noise)),
-        subjects=[_jsonable(dataclasses.asdict(sj)) | {"subject": sj.index + 1} for sj in subjects],
+        body_config=_jsonable(dataclasses.asdict(render.body)),
+        subjects=[_jsonable(dataclasses.asdict(sj)) | {"subject": sj.index + 1,
+                  "generator_body": subject_body(sj, render.body, seed)[1]} for sj in subjects],
         label_names=list(A.LABEL_NAMES), categories={k: list(v) for k, v in A.CATEGORIES.items()},
         lower_labels=list(A.LOWER_LABELS), upper_labels=list(A.UPPER_LABELS),
         background_variants=list(A.BACKGROUND_VARIANTS), keypoint_names=list(HALPE26.names),

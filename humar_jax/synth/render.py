@@ -1,6 +1,7 @@
-"""One HUMAR-S trial end to end: plan -> joint angles + grounded root -> FK ground truth ->
-projection into the rig -> 2D detector model. NumPy in, NumPy out; FK and projection are jitted
-once at module level and run over whole trials (vmap over frames).
+"""One HUMAR-S trial end to end: plan -> joint angles + grounded root -> the subject's generator
+body (:mod:`.genbody`, not the fitting model) -> ground truth -> projection into the rig -> 2D
+detector model. NumPy in, NumPy out; FK and projection are jitted once at module level and run
+over whole trials (vmap over frames).
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.camera import model as cameras
-from humar_jax.body.fk import forward_kinematics_batch
-from humar_jax.body.model import default_model
+from humar_jax.synth import genbody as GB
 from humar_jax.synth import noise as N
 from humar_jax.synth import rigs
 from humar_jax.synth.sessions import SessionConfig, Subject, TrialPlan, label_stream, plan_trial, variant_stream
@@ -33,6 +33,7 @@ _project_moving = jax.jit(jax.vmap(cameras.project, in_axes=(0, 0)))
 class RenderConfig:
     rig: str = "default"
     noise: N.DetectorNoiseConfig = dataclasses.field(default_factory=N.default_config)
+    body: GB.GeneratorBodyConfig = dataclasses.field(default_factory=GB.default_config)
 
 
 def default_config() -> RenderConfig:
@@ -62,16 +63,16 @@ def render_trial(config: SessionConfig, render: RenderConfig, subject: Subject, 
                  cue_kinds: np.ndarray, seed: int) -> dict[str, np.ndarray]:
     """All arrays of one trial (see ``docs/dataset.md`` for names, shapes and units)."""
     plan: TrialPlan = plan_trial(config, subject, trial, cue_kinds, seed)
-    model = default_model(subject.height_m, subject.mass_kg)
+    body, _ = GB.subject_body(subject, render.body, seed)  # one body per subject, all trials
     rate = float(config.rate_hz)
     fac = internal_factor(rate)
     T = int(round(float(config.trial_duration_s) * rate))
     t_int = np.arange(T * fac) / (rate * fac)
-    motion = synthesize(plan, model, t_int, trial_rng(seed, subject.index, trial, 1))
+    motion = synthesize(plan, body.skeleton, t_int, trial_rng(seed, subject.index, trial, 1))
     q = motion.q_rad[::fac]
     root = motion.root[::fac]
     time_s = t_int[::fac]
-    fk = forward_kinematics_batch(model, jnp.asarray(root, jnp.float32), jnp.asarray(q, jnp.float32))
+    fk = GB.generator_fk_batch(body, jnp.asarray(root, jnp.float32), jnp.asarray(q, jnp.float32))
     kp = np.asarray(fk.keypoints_world_m, np.float64)
     rig = rigs.static_rig(render.rig)
     R = tt = None
