@@ -163,7 +163,7 @@ def test_same_seed_gives_identical_arrays_and_another_seed_does_not(tiny_dataset
 def test_manifest_and_lazy_trials(tiny_dataset):
     ds = SynthDataset(tiny_dataset)
     m = ds.manifest
-    assert m["schema_version"] == 1 and m["rate_hz"] == 10.0 and len(m["label_names"]) == 17
+    assert m["schema_version"] == 2 and m["rate_hz"] == 10.0 and len(m["label_names"]) == 17
     assert len(ds) == 2 and ds.keys == [(1, 1), (1, 2)]
     assert ds._cache == {}
     tr = ds.trial(1, 2)

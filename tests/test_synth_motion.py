@@ -1,7 +1,8 @@
 """HUMAR-S motion: grammar, balance, timing, feet on the ground, chair height, limits, gait realism.
 
-Ground-truth checks go through the body model's FK (the teammate's module) on the stored root and
-joint angles, and against real data (OpenCap walk.mot) where it exists.
+Ground-truth checks go through FK of the subject's generator body (synth/genbody.py: not the
+fitting model, whose FK must *not* reproduce the data) on the stored root and joint angles, and
+against real data (OpenCap walk.mot) where it exists.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from humar_jax.body import topology as topo
 from humar_jax.body.fk import forward_kinematics_batch
 from humar_jax.body.model import default_model
 from humar_jax.synth import actions as A
+from humar_jax.synth import genbody as GB
 from humar_jax.synth import sessions as S
 from humar_jax.synth.render import RenderConfig, render_trial
 from humar_jax.synth.trajectory import FOOT_POINTS, leg_geometry
@@ -28,15 +30,22 @@ def trial():
     cues = np.array([A.WALKING, A.TWO_ARMS_PICKING, A.SITTING, A.COME_TWO_ARMS, A.SQUATTING, A.STANDING,
                      A.BACKGROUND, A.WALKING, A.STOP_SIGN, A.SITTING, A.RIGHT_ARM_PICKING, A.STANDING, A.TWO_THUMBS_UP])  # fmt: skip
     out = render_trial(CFG, RenderConfig(), subj, 0, cues, seed=3)
-    model = default_model(subj.height_m, subj.mass_kg)
-    fk = forward_kinematics_batch(model, jnp.asarray(out["root"]), jnp.asarray(out["q_rad"]))
-    return subj, model, out, fk
+    body, _ = GB.subject_body(subj, GB.default_config(), seed=3)
+    fk = GB.generator_fk_batch(body, jnp.asarray(out["root"]), jnp.asarray(out["q_rad"]))
+    return subj, body.skeleton, out, fk
 
 
-def test_fk_of_stored_root_and_angles_reproduces_stored_ground_truth(trial):
-    _, _, out, fk = trial
+def test_stored_ground_truth_is_the_generator_body_not_the_fitting_model(trial):
+    subj, _, out, fk = trial
     np.testing.assert_allclose(np.asarray(fk.keypoints_world_m), out["keypoints_world_m"], atol=2e-5)
     np.testing.assert_allclose(np.asarray(fk.markers_world_m), out["markers_world_m"], atol=2e-5)
+    # no inverse crime: the fitting model's FK at the true angles misses the stored markers by
+    # centimetres (segment lengths, joint centres, palpation, STA, trunk and shoulder girdle)
+    model = default_model(subj.height_m, subj.mass_kg)
+    fit = forward_kinematics_batch(model, jnp.asarray(out["root"]), jnp.asarray(out["q_rad"]))
+    d_mk = np.linalg.norm(np.asarray(fit.markers_world_m) - out["markers_world_m"], axis=-1)
+    d_jc = np.linalg.norm(np.asarray(fit.joint_centres_world_m) - out["joint_centres_world_m"], axis=-1)
+    assert 0.005 < np.median(d_mk) < 0.08 and 0.005 < np.median(d_jc) < 0.08
 
 
 def test_feet_touch_the_ground_without_penetration(trial):
