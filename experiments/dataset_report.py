@@ -188,9 +188,55 @@ def derived_stats(ds: SynthDataset, keys) -> dict:
         augmented_marker_error_cm=dict(median=float(np.nanmedian(mk) * 100), p90=float(np.nanpercentile(mk, 90) * 100)),
         ik_angle_error_deg={n: dict(median=round(float(np.nanmedian(dq[:, i])), 1), p90=round(float(np.nanpercentile(dq[:, i], 90)), 1))
                             for i, n in enumerate(DOF_NAMES)},
-        note="errors against the synthetic ground truth; IK uses a model calibrated on the first 1.5 s, the synthesis the "
-             "anthropometric default model, so part of the angle error is a per-subject offset",
+        note="errors against the synthetic ground truth (the generator body's, synth/genbody.py); IK uses the fitting model "
+             "calibrated on the first 1.5 s, which cannot represent the generator body exactly",
     )  # fmt: skip
+
+
+def generator_body_stats(ds: SynthDataset, keys, with_ik: bool = True) -> dict:
+    """What the generator body adds, measured on the data: soft-tissue artefact per marker group
+    (markers vs the same body with ``sta_scale = 0``), the fitting model's FK at the true angles vs
+    the stored markers, and calibration + IK on the true markers (IK alone)."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from humar_jax.body.fk import forward_kinematics_batch
+    from humar_jax.body.model import MARKER_NAMES, default_model
+    from humar_jax.ik.run import run_ik
+    from humar_jax.synth import genbody as GB
+    from humar_jax.synth.sessions import Subject
+
+    cfg = GB.GeneratorBodyConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in ds.manifest["body_config"].items()})
+    groups = {g: [i for i, n in enumerate(MARKER_NAMES) if GB.sta_stem(n) == g] for g in GB.STA_TABLE}
+    sta = {g: [] for g in groups}
+    fit, dq = [], []
+    for s, t in keys:
+        tr, sj = ds.trial(s, t), ds.subject(s)
+        subj = Subject(**{f: sj[f] for f in Subject.__dataclass_fields__})
+        root, q = jnp.asarray(tr["root"]), jnp.asarray(tr["q_rad"])
+        rigid, _ = GB.sample_body(subj.height_m, subj.mass_kg, dataclasses.replace(cfg, sta_scale=0.0),
+                                  GB.subject_rng(ds.manifest["seed"], subj.index))
+        d = np.linalg.norm(tr["markers_world_m"] - np.asarray(GB.generator_fk_batch(rigid, root, q).markers_world_m), axis=-1)
+        for g, idx in groups.items():
+            sta[g].append(d[:, idx].ravel())
+        fk = forward_kinematics_batch(default_model(subj.height_m, subj.mass_kg), root, q)
+        fit.append(np.linalg.norm(np.asarray(fk.markers_world_m) - tr["markers_world_m"], axis=-1).ravel())
+        if with_ik:
+            n_static = int(round(1.5 * ds.rate_hz))
+            ik = run_ik(tr["markers_world_m"].astype(np.float64), MARKER_NAMES, tr["time_s"], subj.height_m, subj.mass_kg,
+                        static=(0, n_static), rescale=False, progress=False)  # fmt: skip
+            dq.append(np.rad2deg(np.abs(ik.q_rad - tr["q_rad"])))
+    mm = lambda x: dict(median=round(float(np.median(x)) * 1e3, 1), p95=round(float(np.percentile(x, 95)) * 1e3, 1),  # noqa: E731
+                        max=round(float(np.max(x)) * 1e3, 1))  # fmt: skip
+    out = dict(trials=[f"s{s:02d}_t{t:02d}" for s, t in keys],
+               sta_mm={g: mm(np.concatenate(v)) for g, v in sta.items()},
+               fitting_model_fk_vs_true_markers_mm=mm(np.concatenate(fit)))  # fmt: skip
+    if with_ik:
+        dq = np.concatenate(dq)
+        out["ik_on_true_markers_error_deg"] = {n: dict(median=round(float(np.median(dq[:, i])), 2), p90=round(float(np.percentile(dq[:, i], 90)), 2))
+                                               for i, n in enumerate(DOF_NAMES)}  # fmt: skip
+    return out
 
 
 def plot_durations(dur, frames, path):
@@ -361,6 +407,7 @@ def main() -> int:
     test = sequence_split(ds.keys, test_trials=(max(t for _, t in ds.keys),), val_trials=())["test"]
     report["detector_model"] = noise_stats(ds, test)
     report["placement"] = placement_stats(ds)
+    report["generator_body"] = generator_body_stats(ds, test)
     if not args.no_derived:
         try:
             report["derived_test_split"] = derived_stats(ds, test)

@@ -35,13 +35,16 @@ def test_demo_writes_its_files_and_metrics(demo_out):
 
 
 def test_demo_stage_errors_are_physical(demo_out):
+    """Bounds = the value measured on this 12 s, 10 Hz scene (seed 0; 2026-12-15, CPU, jax 0.10.2)
+    + 20 % margin for numerical drift across machines and versions (a real regression moves more)."""
     m = json.loads((demo_out / "demo_metrics.json").read_text())
     tri = m["triangulation"]
-    # a 30 cm baseline at ~3 m with a few px of detector noise: centimetres, never metres
+    # a 30 cm baseline at ~3 m with a few px of detector noise: measured median 41.7, p95 131.4 mm
     assert tri["valid_fraction"] > 0.9
-    assert 5.0 < tri["median_mm"] < 100.0 and tri["p95_mm"] < 400.0
-    # IK alone, on the true markers of the true model, recovers the true angles
-    assert m["ik_on_true_markers_joint_angle_rmse_deg_mean"] < 0.5
-    # the whole chain stays within tens of degrees (noise-free it would be the row above)
-    assert m["ik_joint_angle_rmse_deg_mean"] < 30.0
-    assert m["ik_marker_rms"]["median_mm"] < 60.0
+    assert 20.0 < tri["median_mm"] < 50.0 and tri["p95_mm"] < 158.0
+    # IK alone (calibrated on the first second of the generator's *true* markers): the generator
+    # body is not the fitting model, so the error is nonzero by design; measured 1.46 deg
+    assert 0.5 < m["ik_on_true_markers_joint_angle_rmse_deg_mean"] < 1.75
+    # the whole chain: measured 14.3 deg mean RMSE, 17.5 mm median marker RMS
+    assert m["ik_joint_angle_rmse_deg_mean"] < 17.2
+    assert m["ik_marker_rms"]["median_mm"] < 21.0

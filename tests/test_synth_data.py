@@ -229,11 +229,12 @@ def test_cli_refuses_bad_folders_and_files_with_one_error_line_and_loses_nothing
     assert "manifest.json not found" in _cli_error(capsys, ["synth", "--out", str(tmp_path / "empty"), "--derived-only"])
     assert "--trials" in _cli_error(capsys, ["synth", "--out", str(tmp_path / "y"), "--trials", "0"])
     assert "writable" in _cli_error(capsys, ["synth", "--out", "/proc/humar_s_test", "--subjects", "1"])
-    d = tmp_path / "v2"
+    d = tmp_path / "v1"
     shutil.copytree(tiny_dataset, d)
     m = json.loads((d / "manifest.json").read_text())
-    (d / "manifest.json").write_text(json.dumps(m | {"schema_version": 2}))
-    assert "schema version 2" in _cli_error(capsys, ["synth", "--out", str(d), "--derived-only", "--no-progress"])
+    # a stale version-1 dataset (rendered by the fitting model itself) is refused
+    (d / "manifest.json").write_text(json.dumps(m | {"schema_version": 1}))
+    assert "schema version 1" in _cli_error(capsys, ["synth", "--out", str(d), "--derived-only", "--no-progress"])
     (d / "manifest.json").write_text(json.dumps(m))
     # a truncated or garbage trial file: a clear error naming the file, not a zipfile traceback
     f = d / "trials" / "s01_t01.npz"
