@@ -24,7 +24,6 @@ the check. Every rig is checked by :func:`~humar_jax.camera.model.validate_rig` 
 
 from __future__ import annotations
 
-import contextlib
 import json
 import re
 import tomllib
@@ -35,6 +34,7 @@ import numpy as np
 
 from humar_jax.camera.model import CameraRig, make_rig, validate_rig
 from humar_jax.errors import CalibrationError, InputFileError
+from humar_jax.io.files import atomic_write_text
 
 #: A camera farther than this from the world origin means the file is not in metres.
 MAX_CAMERA_DISTANCE_M = 50.0
@@ -155,7 +155,7 @@ def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -
         value = str(v).lower() if isinstance(v, bool) else (repr(float(v)) if isinstance(v, (int, float))
                                                               else json.dumps(str(v)))
         lines.append(f"{_toml_key(k)} = {value}")
-    _atomic_write(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -452,16 +452,4 @@ def _fmt(a) -> str:
 
 def _toml_key(key: str) -> str:
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(text)
-        tmp.replace(path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink(missing_ok=True)
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
 

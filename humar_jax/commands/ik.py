@@ -9,6 +9,9 @@ import sys
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trc", required=True, help="marker TRC with OpenCap-named markers (e.g. *_LSTM.trc)")
     parser.add_argument("--out", required=True, help="output joint angles (.mot, degrees)")
+    parser.add_argument("--osim-out", default=None, metavar="MODEL.osim",
+                        help="also write the subject-scaled OpenSim model the angles were fitted with "
+                             "(same coordinates and markers), so OpenSim plays the .mot on it")
     parser.add_argument("--static", default=None, metavar="A:B",
                         help="frame range (0-based, stop exclusive) of a standing pose to calibrate the "
                              "subject on, or 'auto' (no static pose: try 8 windows of the trial and keep "
@@ -40,9 +43,12 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import read_trc_world
     from humar_jax.errors import ConfigError
+    from humar_jax.io.files import refuse_overwrite
     from humar_jax.validate import check_subject
     from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
 
+    refuse_overwrite({"--out": args.out, "--osim-out": args.osim_out},
+                     {"--trc": args.trc, "--static-trc": args.static_trc})
     check_subject(args.height, args.mass)
     config = ik.default_config()
     if args.iterations is not None:
@@ -72,7 +78,11 @@ def run(args: argparse.Namespace) -> int:
     result = run_ik(p_world, trc.names, trc.time_s, height_m=args.height, mass_kg=args.mass,
                     static=static, config=config, model=model, progress=not args.quiet,
                     rescale=not args.no_rescale)
-    write_mot(args.out, result.time_s, result.root, result.q_rad)
+    if args.osim_out:
+        from humar_jax.body.osim import write_osim
+
+        write_osim(args.osim_out, result.model)
+    write_mot(args.out, result.time_s, result.root, result.q_rad, model_file=args.osim_out)
     rms_mm = result.residual_rms_m * 1e3
     ok = np.isfinite(rms_mm)
     print(f"{args.trc}: {trc.num_frames} frames, {len(result.markers_used)} markers, {up.upper()}-up; model {how}")
@@ -87,5 +97,5 @@ def run(args: argparse.Namespace) -> int:
         changed = [f"{k} x{v:.2f}" + ("" if lo < v < hi else " (implausible: not applied)")
                    for k, v in result.scale_factors.items() if abs(v - 1.0) > 0.02]
         print("segments rescaled to the trial: " + (", ".join(changed) if changed else "none (already within 2 %)"))
-    print(f"wrote {args.out}", file=sys.stdout)
+    print(f"wrote {args.out}" + (f" and {args.osim_out}" if args.osim_out else ""), file=sys.stdout)
     return 0

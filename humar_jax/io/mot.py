@@ -17,7 +17,9 @@ angles stay in the file's unit (``in_degrees`` says which).
 
 The writer stores ``time``, the six pelvis coordinates (:data:`humar_jax.body.dofs.ROOT_NAMES`:
 translation in metres in the OpenSim **Y-up** ground, then tilt/list/rotation) and the 22 joint
-coordinates (:data:`humar_jax.body.dofs.DOF_NAMES`), angles in degrees, ``inDegrees=yes``.
+coordinates (:data:`humar_jax.body.dofs.DOF_NAMES`), angles in degrees, ``inDegrees=yes``: the
+coordinate names of the model :func:`humar_jax.body.osim.write_osim` exports, so OpenSim plays the
+file on that model as written (``humar ik --osim-out``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 
 from humar_jax.body.dofs import DOF_NAMES, NUM_DOFS, ROOT_NAMES
 from humar_jax.errors import InputFileError
+from humar_jax.io.files import atomic_write_text
 
 #: Column labels written by :func:`write_mot` (after ``time``).
 MOT_COLUMNS: tuple[str, ...] = ROOT_NAMES + DOF_NAMES
@@ -40,13 +43,16 @@ def write_mot(
     root: np.ndarray,
     q_rad: np.ndarray,
     name: str = "Coordinates",
+    model_file: str | Path | None = None,
 ) -> Path:
-    """Write joint angles as an OpenSim ``.mot`` (degrees).
+    """Write joint angles as an OpenSim ``.mot`` (degrees), atomically (temporary file + rename).
 
     Args:
         time_s: ``(T,)`` seconds.
         root: ``(T, 6)`` pelvis ``(tx, ty, tz [m, OpenSim Y-up ground], tilt, list, rotation [rad])``.
         q_rad: ``(T, 22)`` joint coordinates in :data:`DOF_NAMES` order, radians.
+        model_file: the ``.osim`` this motion drives (:func:`humar_jax.body.osim.write_osim`),
+            named in a header line (OpenSim ignores header lines without ``=``).
     NaN values (a frame that failed) are written as ``nan``, which OpenSim reads as NaN.
     """
     path = Path(path)
@@ -69,14 +75,14 @@ def write_mot(
         "",
         "Units are S.I. units (second, meters, Newtons, ...)",
         "Angles are in degrees; pelvis_tx/ty/tz in metres in the OpenSim (Y-up) ground frame.",
+        f"OpenSim model: {Path(model_file).name}" if model_file is not None else
+        "OpenSim model: the humar-jax 22-DoF body (export it with humar ik --osim-out MODEL.osim)",
         "",
         "endheader",
         "\t".join(("time",) + MOT_COLUMNS),
     ]
     rows = ["\t".join(f"{v:.8f}" if np.isfinite(v) else "nan" for v in row) for row in data]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(header + rows) + "\n")
-    return path
+    return atomic_write_text(path, "\n".join(header + rows) + "\n")
 
 
 def read_mot(path: str | Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
