@@ -3,6 +3,8 @@
 Different models (ISB frames from markers vs OpenSim's scaled LaiArnold / Pose2Sim models), so the
 angles differ by offsets; the sign conventions and the shape of the curves must agree: positive
 correlation, as the issue's IK acceptance asks (hip and knee flexion r >= 0.95, ankle r >= 0.8).
+The offsets (ours - OpenSim, mean over the trial) are bounded too, at the values measured on each
+trial +- OFFSET_MARGIN_DEG, so a change of frame definition that shifts one cannot pass unnoticed.
 """
 
 from __future__ import annotations
@@ -26,6 +28,24 @@ _PAIRS = (
     ("knee_flexion_r", "knee_angle_r", 0.95), ("knee_flexion_l", "knee_angle_l", 0.95),
     ("ankle_dorsiflexion_r", "ankle_angle_r", 0.9), ("ankle_dorsiflexion_l", "ankle_angle_l", 0.9),
 )  # fmt: skip
+
+
+#: Mean offsets ours - OpenSim [deg] measured (analytic angles, calibrated on the trial's first
+#: frames / the static trial) and the margin allowed.
+_OFFSET_DEG = {
+    "walk": {"hip_flexion_r": 13.8, "hip_flexion_l": 11.7, "knee_flexion_r": 5.1, "knee_flexion_l": 1.0,
+             "ankle_dorsiflexion_r": 4.4, "ankle_dorsiflexion_l": 7.6, "pelvis_tilt": -10.6,
+             "pelvis_rotation": -0.6},
+    "pose2sim": {"hip_flexion_r": 5.6, "hip_flexion_l": 7.0, "knee_flexion_r": 3.8, "knee_flexion_l": 5.5,
+                 "ankle_dorsiflexion_r": -5.1, "ankle_dorsiflexion_l": -1.7, "pelvis_tilt": -1.8,
+                 "pelvis_rotation": 2.2},
+}
+OFFSET_MARGIN_DEG = 3.0
+
+
+def _check_offsets(out, dataset):
+    for name, measured in _OFFSET_DEG[dataset].items():
+        assert abs(out[name][1] - measured) <= OFFSET_MARGIN_DEG, (dataset, name, out[name][1], measured)
 
 
 def _read_mot(path):
@@ -60,6 +80,7 @@ def test_analytic_angles_follow_opensim_on_the_opencap_walk(shared_data):
     out = _compare(model, trc, p, require(shared_data / "opencap_walk" / "walk.mot"))
     # The ISB pelvis (ASIS/PSIS plane) is tilted ~10 deg anteriorly from OpenSim's pelvis frame.
     assert -20 < out["pelvis_tilt"][1] < 0
+    _check_offsets(out, "walk")
 
 
 def test_analytic_angles_follow_opensim_on_the_pose2sim_demo(shared_data):
@@ -72,4 +93,4 @@ def test_analytic_angles_follow_opensim_on_the_pose2sim_demo(shared_data):
     t0, p0, _ = read_trc_world(static[0])
     model = calibrate_static(p0, t0.names, 1.72, 70.0)
     trc, p, _ = read_trc_world(trial[0])
-    _compare(model, trc, p, mot[0])
+    _check_offsets(_compare(model, trc, p, mot[0]), "pose2sim")
