@@ -13,11 +13,18 @@ Datasets (read-only, ``../shared/data``):
 * ``pose2sim``: Pose2Sim demo ``*_LSTM.trc`` of the balancing trial vs Pose2Sim's OpenSim
   reference ``*_LSTM.mot``; our model calibrated on the static trial's ``*_LSTM.trc``.
 * ``pose2sim_auto``: the same, our model from ``--static auto`` on the balancing trial.
+* ``opencap_walk_exported``: the walk again, but the reference is OpenSim 4.6's own IK
+  (:func:`humar_jax.body.osim.opensim_ik`, OpenCap's marker weights, as ours) on *our* model
+  exported by :func:`humar_jax.body.osim.write_osim` (the one ``humar ik --osim-out`` writes): the
+  same model on both sides, so every one of the 28 coordinates is compared (translations in mm), and
+  the difference is the solvers'. Also reports each solution's weighted marker RMS (our FK, which
+  equals OpenSim's on that model to 1e-15 m) and, on that model, OpenSim's markers when it plays our
+  ``.mot`` against our FK.
 
 Every model is then rescaled to the trial's median marker distances, as ``humar ik`` does
 (:func:`humar_jax.body.scaling.rescale_to_trial`); ``--no-rescale`` turns that off.
 
-Writes ``results/ik_vs_opensim_<walk|walk_auto|pose2sim|pose2sim_auto>.json`` and ``.png``. Different models, so offsets are
+Writes ``results/ik_vs_opensim_<walk|walk_auto|pose2sim|pose2sim_auto|walk_exported>.json`` and ``.png``. Different models, so offsets are
 expected: OpenSim's pelvis/femur/tibia frames are placed by its scaled generic model, ours by
 ISB landmarks; the difference in segment-frame definitions shows up as a near-constant offset
 per DoF, while the correlation tells whether the motion itself agrees.
@@ -27,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -110,6 +118,76 @@ def compare_run(run, mot_path: Path) -> dict[str, dict[str, float]]:
     return {n: stats(ours[n], ref[n]) for n in ref}, ours, ref
 
 
+def compare_exported(run, trc_path: Path) -> tuple[dict, dict, dict, dict]:
+    """Our IK vs OpenSim's IK on our exported model (all 28 coordinates; translations in mm)."""
+    import tempfile
+
+    import jax
+    import jax.numpy as jnp
+    import opensim as osim
+
+    from humar_jax.body.dofs import ROOT_NAMES
+    from humar_jax.body.fk import forward_kinematics_batch
+    from humar_jax.body.osim import opensim_ik, write_osim
+    from humar_jax.conventions import C_WORLD_YUP
+    from humar_jax.ik.run import map_markers
+    from humar_jax.ik.solve import OPENCAP_MARKER_WEIGHTS, opencap_marker_weights
+    from humar_jax.io.mot import write_mot
+    from humar_jax.io.trc import read_trc_world
+
+    osim.Logger.setLevelString("warn")
+    names = ROOT_NAMES + DOF_NAMES
+    x_ours = np.concatenate([run.root, run.q_rad], 1)
+    with tempfile.TemporaryDirectory(prefix="humar-osim-") as tmp:
+        cwd = Path.cwd()
+        os.chdir(tmp)  # opensim.log
+        try:
+            osim_path = write_osim(Path(tmp) / "walk.osim", run.model)
+            _, x_osim = opensim_ik(osim_path, trc_path, OPENCAP_MARKER_WEIGHTS, len(run.time_s))
+            # OpenSim plays our .mot (its Storage + degree rule) on the exported model
+            mot = write_mot(Path(tmp) / "walk.mot", run.time_s, run.root, run.q_rad, model_file=osim_path)
+            model = osim.Model(str(osim_path))
+            state = model.initSystem()
+            sto = osim.Storage(str(mot))
+            model.getSimbodyEngine().convertDegreesToRadians(sto)
+            coords, ms = model.getCoordinateSet(), model.getMarkerSet()
+            played = []
+            for i in range(sto.getSize()):
+                row = sto.getStateVector(i).getData()
+                for k, n in enumerate(names):
+                    coords.get(n).setValue(state, row.get(k), False)
+                model.realizePosition(state)
+                played.append([[ms.get(j).getLocationInGround(state).get(c) for c in range(3)] for j in range(ms.getSize())])
+            marker_names = [ms.get(j).getName() for j in range(ms.getSize())]
+        finally:
+            os.chdir(cwd)
+    trc, p, _ = read_trc_world(trc_path)
+    targets, _ = map_markers(p, trc.names)
+    w = opencap_marker_weights().astype(np.float64)
+    with jax.enable_x64(True):
+        m64 = run.model.astype(jnp.float64)
+
+        def fk(x):
+            return np.asarray(forward_kinematics_batch(m64, jnp.asarray(x[:, :6]), jnp.asarray(x[:, 6:])).markers_world_m)
+
+        fk_ours, fk_osim = fk(x_ours), fk(x_osim)
+    from humar_jax.body.model import MARKER_NAMES
+
+    order = [marker_names.index(n) for n in MARKER_NAMES]
+    played_world = np.asarray(played)[:, order] @ C_WORLD_YUP.T
+    wrms = {k: np.sqrt(np.sum(w * np.sum((f - targets) ** 2, -1), -1) / w.sum()) * 1e3 for k, f in
+            (("ours", fk_ours), ("opensim", fk_osim))}
+    extra = {
+        "played_mot_marker_error_m_max": float(np.max(np.linalg.norm(played_world - fk_ours, axis=-1))),
+        "weighted_marker_rms_mm_median": {k: float(np.median(v)) for k, v in wrms.items()},
+        "frames_where_ours_fits_no_worse": float(np.mean(wrms["ours"] <= wrms["opensim"] + 1e-9)),
+    }
+    scale = np.array([1e3] * 3 + [180.0 / np.pi] * 25)
+    ours = {n: x_ours[:, k] * scale[k] for k, n in enumerate(names)}
+    ref = {n: x_osim[:, k] * scale[k] for k, n in enumerate(names)}
+    return {n: stats(ours[n], ref[n]) for n in names}, ours, ref, extra
+
+
 def plot(name: str, ours: dict, ref: dict, table: dict, time_s: np.ndarray, path: Path) -> None:
     import matplotlib
 
@@ -146,6 +224,8 @@ def datasets(walk_static: str | None):
     st = next(iter(sorted((P2S / "S00_P00_T00_StaticTrial" / "pose-3d").glob("*_LSTM.trc"))), None)
     yield "pose2sim", dict(trc=trc, mot=mot, height=1.72, mass=70.0, static=None, static_trc=st)
     yield "pose2sim_auto", dict(trc=trc, mot=mot, height=1.72, mass=70.0, static="auto", static_trc=None)
+    yield "opencap_walk_exported", dict(trc=walk / "walk.trc", mot=walk / "walk.trc", height=1.86, mass=83.0,
+                                         static=walk_static, static_trc=None, exported=True)
 
 
 def run_dataset(spec: dict, rescale: bool = True):
@@ -168,7 +248,8 @@ def run_dataset(spec: dict, rescale: bool = True):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", choices=("opencap_walk", "opencap_walk_auto", "pose2sim", "pose2sim_auto"), default=None)
+    ap.add_argument("--only", choices=("opencap_walk", "opencap_walk_auto", "pose2sim", "pose2sim_auto",
+                                        "opencap_walk_exported"), default=None)
     ap.add_argument("--walk-static", default=None, help="frame range A:B of walk.trc to calibrate on")
     ap.add_argument("--out-dir", default=str(REPO / "results"))
     ap.add_argument("--no-rescale", action="store_true", help="keep the calibrated segment lengths")
@@ -183,7 +264,10 @@ def main(argv=None) -> int:
             print(f"{name}: data not found, skipped")
             continue
         run = run_dataset(spec, rescale=not args.no_rescale)
-        table, ours, ref = compare_run(run, Path(spec["mot"]))
+        if spec.get("exported"):
+            table, ours, ref, extra = compare_exported(run, Path(spec["trc"]))
+        else:
+            (table, ours, ref), extra = compare_run(run, Path(spec["mot"])), {}
         rms_mm = run.residual_rms_m * 1e3
         print(f"\n{name}: {len(run.time_s)} frames, marker RMS median {np.nanmedian(rms_mm):.1f} mm")
         print(f"{'DoF':24s} {'r':>7s} {'RMSE':>7s} {'offset':>7s} {'sd(d)':>7s}  range ours/OpenSim [deg]")
@@ -207,7 +291,11 @@ def main(argv=None) -> int:
             "segment_scale_factors": run.scale_factors,
             "acceptance_r": ACCEPT,
             "dofs": table,
+            **extra,
         }
+        if spec.get("exported"):
+            result["opensim_mot"] = "OpenSim 4.6 InverseKinematicsSolver on the exported model (same weights)"
+            result["units"] = "pelvis_tx/ty/tz in mm, the rest in degrees"
         stem = out_dir / f"ik_vs_opensim_{name.replace('opencap_', '')}"  # walk, walk_auto, pose2sim, ...
         stem.with_suffix(".json").write_text(json.dumps(result, indent=2))
         plot(name, ours, ref, table, run.time_s, stem.with_suffix(".png"))

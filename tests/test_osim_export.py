@@ -26,7 +26,7 @@ from humar_jax.body import topology as topo
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
 from humar_jax.body.fk import forward_kinematics, forward_kinematics_batch
 from humar_jax.body.model import MARKER_NAMES, default_model
-from humar_jax.body.osim import write_osim
+from humar_jax.body.osim import opensim_ik, write_osim
 from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.ik.run import map_markers, run_ik
 from humar_jax.ik.solve import opencap_marker_weights
@@ -178,26 +178,6 @@ def test_our_mot_plays_in_opensim(osim, walk, monkeypatch):
     assert worst < 1e-5, worst  # < 1 mm asked; measured ~1e-7 m (the file's 8 decimals of a degree)
 
 
-def _opensim_ik(osim, osim_path, trc_path, n_frames):
-    """OpenSim's IK (InverseKinematicsSolver, as the InverseKinematicsTool runs it: assemble the first
-    frame from the default pose, track the rest), our marker weights, no coordinate tasks."""
-    model, state = _load(osim, osim_path)
-    weights = osim.SetMarkerWeights()
-    for n, w in zip(MARKER_NAMES, opencap_marker_weights()):
-        weights.cloneAndAppend(osim.MarkerWeight(n, float(w)))
-    solver = osim.InverseKinematicsSolver(model, osim.MarkersReference(str(trc_path), weights),
-                                          osim.SimTKArrayCoordinateReference(), float("inf"))
-    solver.setAccuracy(1e-5)
-    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()][:n_frames]
-    coords = model.getCoordinateSet()
-    out = []
-    for i, t in enumerate(times):
-        state.setTime(t)
-        solver.assemble(state) if i == 0 else solver.track(state)
-        out.append([coords.get(n).getValue(state) for n in NAMES])
-    return np.array(out)
-
-
 def _optimiser(model):
     """``(targets (43, 3), x_start (28,)) -> (x, cost)``: the exact weighted least-squares optimum
     (SciPy TRF, float64, joint limits as bounds); the cost is ours and OpenSim's,
@@ -240,46 +220,42 @@ def test_opensim_ik_on_the_exported_model(osim, walk, monkeypatch):
     0.64 / 0.78; shoulder rotation 2.0 / 2.9 and forearm pronation 4.5 / 5.9 deg (r / l). The last
     two are not a model difference: with the elbow near straight, shoulder rotation and pronation
     turn about nearly the same axis and the cost is flat along their difference; OpenSim's solver
-    (accuracy 1e-5 or 1e-10 alike, also when started from our solution) stops 4-13 deg short of the
-    optimum there, while SciPy float64 least squares started from either solution converges to the
-    same point (to 1e-5 deg), which is nearer ours (checked below on every 6th frame).
+    (accuracy 1e-5 or 1e-10 alike, also when started from our solution) stops short of the optimum
+    there. The arbiter, on every 6th frame: SciPy float64 bounded least squares of the same cost,
+    started from *OpenSim's* solution (from ours it meets the same point to 1e-5 deg). Measured:
+    ours 0.01-0.24 deg (0.02-0.21 mm) from it in every coordinate, OpenSim's 0.04-5.05 deg.
     """
     trc_path, trc, p, run, osim_path, _ = walk
     monkeypatch.chdir(osim_path.parent)
     n = len(run.time_s)
-    x_osim = _opensim_ik(osim, osim_path, trc_path, n)
+    _, x_osim = opensim_ik(osim_path, trc_path, dict(zip(MARKER_NAMES, opencap_marker_weights())), n)
     x_ours = np.concatenate([run.root, run.q_rad], 1)
-    d = _angle_diff_deg(x_ours, x_osim)
-    rmse = dict(zip(NAMES, np.sqrt(np.mean(d**2, axis=0))))
-    for name in ROOT_NAMES[:3]:
-        assert rmse[name] < 1.0, (name, rmse[name])  # mm
-    for name in NAMES[3:]:
+    rmse = dict(zip(NAMES, np.sqrt(np.mean(_angle_diff_deg(x_ours, x_osim) ** 2, axis=0))))
+    for name in NAMES:  # translations in mm, rotations in deg
         if name not in VALLEY:
             assert rmse[name] < 1.0, (name, rmse[name], rmse)
-    for name in VALLEY:  # measured 2.0-5.9 deg: bounded at measured + 2 deg, explained below
+    for name in VALLEY:  # measured 2.0-5.9 deg: bounded at measured + 2 deg, explained by the arbiter
         assert rmse[name] < (4.9 if "rotation" in name else 7.9), (name, rmse[name])
 
-    # The arbiter: the exact optimum on every 6th frame. Ours is the nearer to it in the valley and
-    # its cost is no higher than OpenSim's.
     targets, _ = map_markers(p, trc.names)
     frames = np.arange(0, n, 6)
     optimum = _optimiser(run.model)
-    opt, cost_opt = zip(*(optimum(targets[i], x_ours[i]) for i in frames))
-    opt = np.array(opt)
+    opt, cost_opt = zip(*(optimum(targets[i], x_osim[i]) for i in frames))
+    opt, cost_opt = np.array(opt), np.array(cost_opt)
     w = np.asarray(opencap_marker_weights(), np.float64)
 
     def cost(x):
         return np.sum(w * np.sum((_fk64(run.model, x) - targets[frames]) ** 2, -1), -1) / w.sum()
 
     c_ours, c_osim = cost(x_ours[frames]), cost(x_osim[frames])
-    assert np.all(c_ours >= np.array(cost_opt) - 1e-12) and np.all(c_osim >= np.array(cost_opt) - 1e-12)
+    assert np.all(c_ours >= cost_opt - 1e-12) and np.all(c_osim >= cost_opt - 1e-12)
     assert np.mean(c_ours <= c_osim + 1e-12) > 0.9, (c_ours - c_osim)
-    to_opt_ours = np.sqrt(np.mean(_angle_diff_deg(x_ours[frames], opt) ** 2, axis=0))
-    to_opt_osim = np.sqrt(np.mean(_angle_diff_deg(x_osim[frames], opt) ** 2, axis=0))
+    to_opt_ours = dict(zip(NAMES, np.sqrt(np.mean(_angle_diff_deg(x_ours[frames], opt) ** 2, axis=0))))
+    to_opt_osim = dict(zip(NAMES, np.sqrt(np.mean(_angle_diff_deg(x_osim[frames], opt) ** 2, axis=0))))
+    for name in NAMES:
+        assert to_opt_ours[name] < 0.5, (name, to_opt_ours[name], to_opt_ours)
     for name in VALLEY:
-        k = NAMES.index(name)
-        assert to_opt_ours[k] < to_opt_osim[k], (name, to_opt_ours[k], to_opt_osim[k])
-        assert to_opt_ours[k] < 1.5, (name, to_opt_ours[k])
+        assert to_opt_ours[name] < to_opt_osim[name], (name, to_opt_ours[name], to_opt_osim[name])
 
 
 def test_cli_writes_the_model_and_refuses_to_overwrite_inputs(osim, walk, tmp_path, monkeypatch, capsys):

@@ -226,3 +226,40 @@ def write_osim(path: str | Path, model, name: str | None = None) -> Path:
     ``name`` (default: the file's stem)."""
     path = Path(path)
     return atomic_write_text(path, osim_xml(model, name or path.stem))
+
+
+def opensim_ik(osim_path: str | Path, trc_path: str | Path, marker_weights: dict[str, float],
+               n_frames: int | None = None, accuracy: float = 1e-5) -> tuple[np.ndarray, np.ndarray]:
+    """OpenSim's own IK of a TRC on a model (needs the ``opensim`` package; for comparisons only).
+
+    ``InverseKinematicsSolver`` as the ``InverseKinematicsTool`` runs it: the first frame assembled
+    from the model's default pose, the rest tracked from the previous frame; marker tasks with
+    ``marker_weights`` (name -> weight), no coordinate tasks. OpenSim writes its log into the
+    working directory: call it from a scratch folder (or after ``opensim.Logger.removeFileSink()``).
+
+    Returns:
+        ``(time_s (T,), x (T, 28))``: ``x = (ROOT_NAMES, DOF_NAMES)`` coordinates as OpenSim holds
+        them (metres, radians), for a model exported by :func:`write_osim`.
+    """
+    import opensim as osim
+
+    model = osim.Model(str(osim_path))
+    state = model.initSystem()
+    weights = osim.SetMarkerWeights()
+    for n, w in marker_weights.items():
+        weights.cloneAndAppend(osim.MarkerWeight(n, float(w)))
+    solver = osim.InverseKinematicsSolver(model, osim.MarkersReference(str(trc_path), weights),
+                                          osim.SimTKArrayCoordinateReference(), float("inf"))
+    solver.setAccuracy(accuracy)
+    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()][:n_frames]
+    coords = model.getCoordinateSet()
+    names = ROOT_NAMES + DOF_NAMES
+    out = []
+    for i, t in enumerate(times):
+        state.setTime(t)
+        if i == 0:
+            solver.assemble(state)
+        else:
+            solver.track(state)
+        out.append([coords.get(n).getValue(state) for n in names])
+    return np.asarray(times), np.asarray(out)
