@@ -105,6 +105,12 @@ def test_opensim_loads_the_exported_model(osim, tmp_path, monkeypatch):
     assert ms.getSize() == 43
     for i, n in enumerate(MARKER_NAMES):
         assert ms.get(n).getParentFrameName().endswith(topo.SEGMENT_NAMES[topo.MARKER_SEGMENT[i]]), n
+    # the GUI has something to draw (one ellipsoid per body), and the default pose stands on the floor
+    model.realizePosition(state)
+    drawn = osim.ArrayDecorativeGeometry()
+    model.generateDecorations(True, model.getDisplayHints(), state, drawn)
+    assert drawn.size() >= topo.NUM_SEGMENTS
+    assert 0.0 <= min(ms.get(n).getLocationInGround(state).get(1) for n in MARKER_NAMES) < 0.1
 
 
 @pytest.mark.parametrize("subject", ["template", "static_constants"])
@@ -215,15 +221,15 @@ def _angle_diff_deg(a, b):
 def test_opensim_ik_on_the_exported_model(osim, walk, monkeypatch):
     """OpenSim's IK and ours on the same model, markers and weights: per-DoF RMSE over the walk.
 
-    Measured (222 frames): pelvis 0.05-0.14 deg and 0.1-0.3 mm, lumbar flexion 0.22, hips / knees /
-    ankles 0.06-0.19 deg, lumbar rotation 0.62, shoulder flexion / abduction 0.29-0.84, elbow
-    0.64 / 0.78; shoulder rotation 2.0 / 2.9 and forearm pronation 4.5 / 5.9 deg (r / l). The last
+    Measured (222 frames): pelvis 0.05-0.13 deg and 0.1-0.25 mm, lumbar flexion 0.21, hips / knees /
+    ankles 0.06-0.18 deg, lumbar rotation 0.61, shoulder flexion / abduction 0.29-0.83, elbow
+    0.65 / 0.81; shoulder rotation 1.9 / 3.0 and forearm pronation 4.4 / 5.8 deg (r / l). The last
     two are not a model difference: with the elbow near straight, shoulder rotation and pronation
     turn about nearly the same axis and the cost is flat along their difference; OpenSim's solver
     (accuracy 1e-5 or 1e-10 alike, also when started from our solution) stops short of the optimum
     there. The arbiter, on every 6th frame: SciPy float64 bounded least squares of the same cost,
     started from *OpenSim's* solution (from ours it meets the same point to 1e-5 deg). Measured:
-    ours 0.01-0.24 deg (0.02-0.21 mm) from it in every coordinate, OpenSim's 0.04-5.05 deg.
+    ours 0.01-0.24 deg (0.02-0.21 mm) from it in every coordinate, OpenSim's 0.04-5.3 deg.
     """
     trc_path, trc, p, run, osim_path, _ = walk
     monkeypatch.chdir(osim_path.parent)

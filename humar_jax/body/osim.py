@@ -26,7 +26,7 @@ The mapping:
   about ``-Z`` is ``Rz(-q)``), so every coordinate's value is our ``q`` in radians with our sign
   (flexion positive etc.); a subject-constant slot (static knee varus, carrying angle...) is a
   ``Constant`` function with no coordinate.
-* **Coordinates**: ``ROOT_NAMES`` (unclamped) and ``DOF_NAMES`` with ``range = q_limits_rad``,
+* **Coordinates**: ``ROOT_NAMES`` (unclamped; the default pose stands on the floor ``y = 0``) and ``DOF_NAMES`` with ``range = q_limits_rad``,
   ``clamped`` so OpenSim's IK honours the same bounds as ours.
 * **Markers**: the 43 ``MARKER_NAMES`` on their segments at ``marker_local_m``.
 * **Display**: one ellipsoid per body from its origin to its distal joint (no bone meshes; the GUI
@@ -75,9 +75,9 @@ def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrib) -> ET.
     return e
 
 
-def _coordinate(parent: ET.Element, name: str, lo: float, hi: float, clamped: bool) -> None:
+def _coordinate(parent: ET.Element, name: str, lo: float, hi: float, clamped: bool, default: float = 0.0) -> None:
     c = _sub(parent, "Coordinate", name=name)
-    _sub(c, "default_value", "0")
+    _sub(c, "default_value", repr(float(default)))
     _sub(c, "default_speed_value", "0")
     _sub(c, "range", _vec([lo, hi]))
     _sub(c, "clamped", "true" if clamped else "false")
@@ -154,6 +154,7 @@ def _body(bodyset: ET.Element, name: str, mass: float, com, inertia, distal) -> 
 
 def osim_xml(model, name: str = "humar_jax_22dof") -> str:
     """The OpenSim model (XML text) of ``model`` (a :class:`~humar_jax.body.model.BodyModel`)."""
+    from humar_jax.body.fk import standing_root
     from humar_jax.body.model import to_numpy
 
     a = to_numpy(model)
@@ -181,8 +182,9 @@ def osim_xml(model, name: str = "humar_jax_22dof") -> str:
     _sub(j, "socket_parent_frame", "/ground")
     _sub(j, "socket_child_frame", "/bodyset/pelvis")
     coords = _sub(j, "coordinates")
+    standing = dict(zip(ROOT_NAMES, np.asarray(standing_root(model), np.float64)))  # feet on the floor
     for n in ROOT_NAMES[3:] + ROOT_NAMES[:3]:
-        _coordinate(coords, n, *_ROOT_RANGE[n], clamped=False)
+        _coordinate(coords, n, *_ROOT_RANGE[n], clamped=False, default=standing[n])
     st = _sub(j, "SpatialTransform")
     for k in range(3):
         _transform_axis(st, f"rotation{k + 1}", _AXES[k], ROOT_NAMES[3 + k])
