@@ -202,12 +202,13 @@ def plot(name: str, ours: dict, ref: dict, table: dict, time_s: np.ndarray, path
         ax.plot(time_s, ref[n], "k-", lw=1.2, label="OpenSim")
         ax.plot(time_s, ours[n], "C1-", lw=1.2, label="humar-jax")
         s = table[n]
-        ax.set_title(f"{n}  r={s['r']:.3f}  off={s['mean_offset_deg']:+.1f}°", fontsize=8)
+        unit = " mm" if n.endswith(("_tx", "_ty", "_tz")) else "°"
+        ax.set_title(f"{n}  r={s['r']:.3f}  off={s['mean_offset_deg']:+.1f}{unit}", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"{name}: joint angles [deg], humar-jax IK vs OpenSim IK", fontsize=10)
+    fig.suptitle(f"{name}: joint angles [deg] (pelvis translations [mm]), humar-jax IK vs OpenSim IK", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
