@@ -20,11 +20,14 @@ Datasets (read-only, ``../shared/data``):
   the difference is the solvers'. Also reports each solution's weighted marker RMS (our FK, which
   equals OpenSim's on that model to 1e-15 m) and, on that model, OpenSim's markers when it plays our
   ``.mot`` against our FK.
+* ``pose2sim_exported``: the same on the Pose2Sim balancing trial (our model calibrated on the
+  static trial and rescaled, as ``pose2sim``).
 
 Every model is then rescaled to the trial's median marker distances, as ``humar ik`` does
 (:func:`humar_jax.body.scaling.rescale_to_trial`); ``--no-rescale`` turns that off.
 
-Writes ``results/ik_vs_opensim_<walk|walk_auto|pose2sim|pose2sim_auto|walk_exported>.json`` and ``.png``. Different models, so offsets are
+Writes ``results/ik_vs_opensim_<walk|walk_auto|pose2sim|pose2sim_auto|walk_exported|pose2sim_exported>.json``
+and ``.png``. Different models, so offsets are
 expected: OpenSim's pelvis/femur/tibia frames are placed by its scaled generic model, ours by
 ISB landmarks; the difference in segment-frame definitions shows up as a near-constant offset
 per DoF, while the correlation tells whether the motion itself agrees.
@@ -227,6 +230,8 @@ def datasets(walk_static: str | None):
     yield "pose2sim_auto", dict(trc=trc, mot=mot, height=1.72, mass=70.0, static="auto", static_trc=None)
     yield "opencap_walk_exported", dict(trc=walk / "walk.trc", mot=walk / "walk.trc", height=1.86, mass=83.0,
                                          static=walk_static, static_trc=None, exported=True)
+    yield "pose2sim_exported", dict(trc=trc, mot=trc, height=1.72, mass=70.0, static=None, static_trc=st,
+                                     exported=True)
 
 
 def run_dataset(spec: dict, rescale: bool = True):
@@ -250,7 +255,7 @@ def run_dataset(spec: dict, rescale: bool = True):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", choices=("opencap_walk", "opencap_walk_auto", "pose2sim", "pose2sim_auto",
-                                        "opencap_walk_exported"), default=None)
+                                        "opencap_walk_exported", "pose2sim_exported"), default=None)
     ap.add_argument("--walk-static", default=None, help="frame range A:B of walk.trc to calibrate on")
     ap.add_argument("--out-dir", default=str(REPO / "results"))
     ap.add_argument("--no-rescale", action="store_true", help="keep the calibrated segment lengths")
