@@ -7,7 +7,7 @@
 * Our ``.mot`` of the OpenCap walk, read by OpenSim's ``Storage`` and converted by OpenSim's own
   degree->radian rule (as the GUI and AnalyzeTool do), drives the model to our FK's markers.
 * OpenSim's ``InverseKinematicsSolver`` on the exported model and the walk markers, with our marker
-  weights, vs our IK; SciPy's float64 bounded least squares on the same model is the arbiter where
+  weights, vs our IK (and the ``InverseKinematicsTool``'s ``.mot``, read by our reader); SciPy's float64 bounded least squares on the same model is the arbiter where
   the two differ (the flat shoulder-rotation / pronation valley of a near-straight elbow).
 """
 
@@ -30,7 +30,7 @@ from humar_jax.body.osim import opensim_ik, write_osim
 from humar_jax.conventions import C_WORLD_YUP
 from humar_jax.ik.run import map_markers, run_ik
 from humar_jax.ik.solve import opencap_marker_weights
-from humar_jax.io.mot import write_mot
+from humar_jax.io.mot import read_humar_mot, write_mot
 from humar_jax.io.trc import read_trc_world, write_trc
 
 NAMES = ROOT_NAMES + DOF_NAMES
@@ -276,6 +276,30 @@ def test_cli_writes_the_model_and_refuses_to_overwrite_inputs(osim, walk, tmp_pa
     table = osim.TimeSeriesTable(str(mot))  # OpenSim's reader accepts the header line
     assert tuple(table.getColumnLabels()) == NAMES and table.getNumRows() == 60
     assert not list(tmp_path.glob("*.tmp"))
+
+    # OpenSim's InverseKinematicsTool on the exported model writes a .mot with our columns, which
+    # read_humar_mot reads; its legs and pelvis agree with ours
+    tool = osim.InverseKinematicsTool()
+    tool.setModel(model)
+    tool.setMarkerDataFileName(str(short))
+    for n, w in zip(MARKER_NAMES, opencap_marker_weights()):
+        task = osim.IKMarkerTask()
+        task.setName(n)
+        task.setWeight(float(w))
+        tool.getIKTaskSet().cloneAndAppend(task)
+    tool.setStartTime(0.0)
+    tool.setEndTime(1e6)
+    tool.setResultsDir(str(tmp_path))
+    tool.setOutputMotionFileName(str(tmp_path / "opensim_ik.mot"))
+    assert tool.run()
+    t_os, root_os, q_os = read_humar_mot(tmp_path / "opensim_ik.mot")
+    t_us, root_us, q_us = read_humar_mot(mot)
+    np.testing.assert_allclose(t_os, t_us, atol=1e-6)
+    d = _angle_diff_deg(np.concatenate([root_os, q_os], 1), np.concatenate([root_us, q_us], 1))
+    rmse = dict(zip(NAMES, np.sqrt(np.mean(d**2, axis=0))))
+    for name in NAMES:
+        if name.startswith(("pelvis", "lumbar_flexion", "hip", "knee", "ankle")):
+            assert rmse[name] < 1.0, (name, rmse[name])
     before = short.read_bytes()
     for args in (["--out", str(short)], ["--out", str(mot), "--osim-out", str(short)],
                  ["--out", str(mot), "--osim-out", str(mot)]):
