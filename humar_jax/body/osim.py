@@ -3,7 +3,7 @@
 ``write_osim(path, model)`` writes an OpenSim 4 model file with the standard library only (no
 OpenSim needed at run time): the same segments, joints, coordinate names, limits and markers as
 :class:`~humar_jax.body.model.BodyModel`, so OpenSim's forward kinematics of the exported model
-reproduces :func:`~humar_jax.body.fk.forward_kinematics` (markers to ~1e-7 m, ``tests/
+reproduces :func:`~humar_jax.body.fk.forward_kinematics` (markers to ~1e-15 m, ``tests/
 test_osim_export.py``) and a ``.mot`` written by :func:`humar_jax.io.mot.write_mot` drives it as
 written (column labels = coordinate names, degrees).
 
@@ -26,8 +26,8 @@ The mapping:
   about ``-Z`` is ``Rz(-q)``), so every coordinate's value is our ``q`` in radians with our sign
   (flexion positive etc.); a subject-constant slot (static knee varus, carrying angle...) is a
   ``Constant`` function with no coordinate.
-* **Coordinates**: ``ROOT_NAMES`` (unclamped; the default pose stands on the floor ``y = 0``) and ``DOF_NAMES`` with ``range = q_limits_rad``,
-  ``clamped`` so OpenSim's IK honours the same bounds as ours.
+* **Coordinates**: ``ROOT_NAMES`` (unclamped; the default pose stands on the floor ``y = 0``) and
+  ``DOF_NAMES`` with ``range = q_limits_rad``, ``clamped`` so OpenSim's IK honours our bounds.
 * **Markers**: the 43 ``MARKER_NAMES`` on their segments at ``marker_local_m``.
 * **Display**: one ellipsoid per body from its origin to its distal joint (no bone meshes; the GUI
   shows the ellipsoids, body frames and markers).
@@ -47,17 +47,19 @@ from humar_jax.io.files import atomic_write_text
 #: OpenSim document version written (OpenSim 4.0+ format, read by 4.x).
 OSIM_DOCUMENT_VERSION = "40000"
 GRAVITY_M_S2 = 9.80665
-#: de Leva (1996) Table 4 (male) radii of gyration as fractions of the segment length:
-#: (about the antero-posterior X axis, about the long Y axis, about the medio-lateral Z axis),
-#: i.e. (transverse, longitudinal, sagittal) in de Leva's words.
+#: de Leva (1996) Table 4 (male) radii of gyration as fractions of the segment length, assigned to
+#: (the antero-posterior X axis, the long Y axis, the medio-lateral Z axis) as (transverse,
+#: longitudinal, sagittal) in the common reading of the table (its columns' axes are not spelled
+#: out; the two transverse radii differ by <= 7 %). Pelvis and torso take the whole trunk's
+#: (CERV-MIDH) percentages of their own lengths: a plausible stand-in, not a measurement.
 RADII_OF_GYRATION = {
-    "pelvis": (0.551, 0.587, 0.615),  # lower trunk (OMPH-MIDH)
-    "torso": (0.347, 0.191, 0.372),  # trunk (CERV-MIDH); head and upper arms' mass lumped in
+    "pelvis": (0.306, 0.169, 0.328),
+    "torso": (0.306, 0.169, 0.328),  # the rigid head's mass is in the torso
     "humerus": (0.269, 0.158, 0.285),
-    "forearm": (0.265, 0.121, 0.276),  # forearm; the rigid hand is in its mass
+    "forearm": (0.265, 0.121, 0.276),  # the rigid hand's mass is in the forearm
     "femur": (0.329, 0.149, 0.329),
     "tibia": (0.249, 0.103, 0.255),
-    "foot": (0.245, 0.257, 0.124),  # foot: its long axis is X (heel-toe), not Y
+    "foot": (0.124, 0.245, 0.257),  # the foot's long axis is X (heel-toe), not Y
 }
 _ROOT_RANGE = {"pelvis_tx": (-10.0, 10.0), "pelvis_ty": (-10.0, 10.0), "pelvis_tz": (-10.0, 10.0),
                "pelvis_tilt": (-np.pi, np.pi), "pelvis_list": (-np.pi, np.pi), "pelvis_rotation": (-np.pi, np.pi)}
