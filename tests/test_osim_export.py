@@ -181,7 +181,7 @@ def test_our_mot_plays_in_opensim(osim, walk, monkeypatch):
         row = sto.getStateVector(i).getData()
         _set_pose(model, state, [row.get(k) for k in range(row.getSize())])
         worst = max(worst, float(np.linalg.norm(_markers_world(model, state) - _fk64(run.model, x_ours[i]), axis=1).max()))
-    assert worst < 1e-5, worst  # < 1 mm asked; measured ~1e-7 m (the file's 8 decimals of a degree)
+    assert worst < 1e-6, worst  # < 1 mm asked; measured 8e-9 m (the file keeps 8 decimals of a degree)
 
 
 def _optimiser(model):
