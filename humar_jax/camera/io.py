@@ -35,7 +35,6 @@ the format's default; :meth:`WorldFrame.metadata` writes them.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import re
 import tomllib
@@ -49,6 +48,7 @@ from humar_jax.camera.opencv_io import dist5, read_opencv, write_calibration_ope
 from humar_jax.camera.world import (FileWorld, WorldFrame, WorldOptions, file_world_from_metadata,
                                     to_project_world, with_camera_frame_check)
 from humar_jax.errors import CalibrationError, InputFileError
+from humar_jax.io.files import atomic_write_text
 
 __all__ = ["read_calibration", "read_calibration_world", "read_calibration_file", "read_qca",
            "write_calibration_toml", "write_calibration_opencv", "WorldOptions", "WorldFrame", "FileWorld"]
@@ -215,7 +215,7 @@ def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -
         value = str(v).lower() if isinstance(v, bool) else (repr(float(v)) if isinstance(v, (int, float))
                                                               else json.dumps(str(v)))
         lines.append(f"{_toml_key(k)} = {value}")
-    _atomic_write(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -372,16 +372,4 @@ def _fmt(a) -> str:
 
 def _toml_key(key: str) -> str:
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(text)
-        tmp.replace(path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink(missing_ok=True)
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
 
