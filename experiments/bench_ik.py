@@ -336,6 +336,7 @@ def main(argv=None) -> int:
     if not args.skip_opensim:
         import opensim as osim
 
+        osim.Logger.removeFileSink()  # OpenSim would write opensim.log where it loads the model (the shared data)
         osim.Logger.setLevelString("warn")
         runs = [opensim_solver(Path(args.osim), trc, ik.OPENCAP_MARKER_WEIGHTS) for _ in range(max(1, args.repeats // 2))]
         per_frame = [statistics.median(r["per_frame_s"]) for r in runs]

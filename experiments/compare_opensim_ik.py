@@ -138,6 +138,7 @@ def compare_exported(run, trc_path: Path) -> tuple[dict, dict, dict, dict]:
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import read_trc_world
 
+    osim.Logger.removeFileSink()  # OpenSim would write opensim.log where it loads the model (the shared data)
     osim.Logger.setLevelString("warn")
     names = ROOT_NAMES + DOF_NAMES
     x_ours = np.concatenate([run.root, run.q_rad], 1)
