@@ -70,13 +70,16 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    from humar_jax import interrupts
+
     try:
-        result = args.func(args)
+        with interrupts.handle_sigint():
+            result = args.func(args)
     except HumarError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted: nothing was written or replaced by the unfinished step", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `humar ... | head`: the reader left; not an error of ours
         return 0

@@ -25,3 +25,7 @@ class MissingWeightsError(HumarError):
 
 class ConfigError(HumarError):
     """An impossible option or combination of options."""
+
+
+class OutputFileError(HumarError):
+    """An output cannot be written (unwritable or missing folder, full disk) or would replace an input."""

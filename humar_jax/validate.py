@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from humar_jax.errors import HumarError
+from humar_jax.errors import ConfigError, HumarError
 
 #: Plausible human stature and mass; outside them the value is almost surely in the wrong unit.
 HEIGHT_RANGE_M = (0.5, 2.6)
@@ -39,3 +39,62 @@ def check_subject(height_m, mass_kg) -> None:
         if np.any(v < lo) or np.any(v > hi):
             bad = v[(v < lo) | (v > hi)].ravel()[0]
             raise HumarError(f"subject {what} {bad:g} is outside [{lo:g}, {hi:g}]: give it in {hint}")
+
+
+def _number(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    return v
+
+
+def check_rate_hz(name: str, value, lo: float = 1e-3, hi: float = 1e4) -> float:
+    """A frame rate: finite, positive and in ``[lo, hi]`` Hz; returns it as a float."""
+    v = _number(name, value)
+    if not lo <= v <= hi:
+        raise ConfigError(f"{name} must be a frame rate in [{lo:g}, {hi:g}] Hz, got {value!r}")
+    return v
+
+
+def check_range(name: str, value, lo: float = -np.inf, hi: float = np.inf, hint: str = "") -> float:
+    """A finite number in ``[lo, hi]`` (``inf`` bounds allowed); returns it as a float."""
+    v = _number(name, value)
+    if not lo <= v <= hi:
+        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {value!r}" + (f"; {hint}" if hint else ""))
+    return v
+
+
+def check_nonnegative(name: str, value) -> float:
+    """A weight or threshold: finite and ``>= 0``."""
+    return check_range(name, value, 0.0, np.inf)
+
+
+def check_positive_or_inf(name: str, value) -> float:
+    """A threshold where ``inf`` means off: ``> 0``, not NaN."""
+    v = float(value)
+    if not v > 0:
+        raise ConfigError(f"{name} must be positive (or inf to disable), got {value!r}")
+    return v
+
+
+def check_count(name: str, value, lo: int, hi: int, hint: str = "") -> int:
+    """A size (frames, subjects, iterations): an integer in ``[lo, hi]``. The upper bound keeps a
+    typo from asking for hours of work or more memory than the machine has; the message states it."""
+    v = _number(name, value)
+    if v != int(v) or not lo <= v <= hi:
+        raise ConfigError(f"{name} must be a whole number in [{lo}, {hi}], got {value!r}" + (f"; {hint}" if hint else ""))
+    return int(v)
+
+
+def check_finite_array(name: str, values, limit: float = np.inf) -> np.ndarray:
+    """An array whose every entry is finite with ``|x| <= limit``; returns it as float64."""
+    a = np.asarray(values, dtype=float)
+    bad = ~np.isfinite(a) | (np.abs(a) > limit)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ConfigError(f"{name} holds {a[idx]!r} at index {idx}: every value must be finite"
+                         + (f" and within +-{limit:g}" if np.isfinite(limit) else ""))
+    return a

@@ -162,11 +162,12 @@ def test_cli_calibrate_intrinsics_and_extrinsics(shared_data, tmp_path, capsys):
     assert main(["calibrate", "intrinsics", "--images", str(tmp_path / "none"), "--corners", "4", "7",
                  "--square-mm", "60", "--out", str(tmp_path / "x.toml")]) == 2
     assert "image folder not found" in capsys.readouterr().err
-    assert main(["calibrate", "extrinsics", "--calib", str(out), "--points", csvs[0]]) == 2
+    assert main(["calibrate", "extrinsics", "--calib", str(out), "--points", csvs[0], "--out", str(out2)]) == 2
     assert "1 point files for 4 cameras" in capsys.readouterr().err
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n1,2\n")
-    assert main(["calibrate", "extrinsics", "--calib", str(out), "--points", str(bad), "--cameras", "cam_01"]) == 2
+    assert main(["calibrate", "extrinsics", "--calib", str(out), "--points", str(bad), "--cameras", "cam_01",
+                 "--out", str(out2)]) == 2
     assert "x_m,y_m,z_m,u_px,v_px" in capsys.readouterr().err
     with pytest.raises(InputFileError):
         list_images(tmp_path / "nothing_here")

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from humar_jax.errors import CalibrationError, ConfigError, InputFileError
+from humar_jax.io.safe import check_input_file
 
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")
 
@@ -110,8 +111,7 @@ def read_gray(path) -> np.ndarray:
     """``(H, W)`` uint8 grey image; :class:`InputFileError` when unreadable."""
     import cv2
 
-    if not Path(path).is_file():
-        raise InputFileError(f"image not found: {path}")
+    check_input_file(path, "image")
     img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise InputFileError(f"cannot read image {path} (missing, truncated or not an image)")
@@ -219,17 +219,40 @@ def solve_extrinsics(p_world_m: np.ndarray, uv_px: np.ndarray, K: np.ndarray, di
     p, uv = p[ok], uv[ok]
     if p.shape[0] < 4:
         raise CalibrationError(f"solvePnP needs at least 4 valid 3D-2D correspondences, got {p.shape[0]}")
+    _check_spread(p, uv)
     K = np.asarray(K, np.float64)
     dist = np.asarray(dist, np.float64).reshape(-1)
-    found, rvec, tvec = cv2.solvePnP(p, uv, K, dist, flags=cv2.SOLVEPNP_SQPNP)
-    if not found:
+    try:
+        found, rvec, tvec = cv2.solvePnP(p, uv, K, dist, flags=cv2.SOLVEPNP_SQPNP)
+        if found:
+            rvec, tvec = cv2.solvePnPRefineLM(p, uv, K, dist, rvec, tvec,
+                                              (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
+    except cv2.error as exc:
+        raise CalibrationError(f"solvePnP failed on these correspondences ({exc.err}); check that the 3D and 2D "
+                               "points correspond") from None
+    if not found or not (np.isfinite(rvec).all() and np.isfinite(tvec).all()):
         raise CalibrationError("solvePnP found no pose; check that 3D and 2D points correspond and are "
                                "not all collinear")
-    rvec, tvec = cv2.solvePnPRefineLM(p, uv, K, dist, rvec, tvec,
-                                      (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
     proj, _ = cv2.projectPoints(p, rvec, tvec, K, dist)
     rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - uv) ** 2, axis=1))))
     return cv2.Rodrigues(rvec)[0], tvec.reshape(3), rms
+
+
+#: Correspondences beyond these magnitudes are a unit or parsing slip (metres, pixels).
+MAX_WORLD_M, MAX_PIXEL = 1e4, 1e6
+
+
+def _check_spread(p: np.ndarray, uv: np.ndarray) -> None:
+    """Refuse correspondences no pose can come from: absurd magnitudes, or 3D / 2D points that are
+    (nearly) all the same or on one line (``p (N, 3)`` metres, ``uv (N, 2)`` pixels, finite)."""
+    if np.abs(p).max() > MAX_WORLD_M or np.abs(uv).max() > MAX_PIXEL:
+        raise CalibrationError(f"a correspondence lies beyond {MAX_WORLD_M:g} m or {MAX_PIXEL:g} px; the 3D points "
+                               "must be metres and the 2D points pixels")
+    for what, x, tol in (("3D points", p, 1e-6), ("2D points", uv, 1e-3)):
+        s = np.linalg.svd(x - x.mean(axis=0), compute_uv=False)
+        if s.size < 2 or s[1] <= tol * max(1.0, s[0]):
+            raise CalibrationError(f"the {what} are all the same or on one line, which fixes no camera pose; "
+                                   "give at least 4 points spread over a plane or a volume")
 
 
 def extrinsics_from_board_image(image_path, board: Board, K, dist, detect_max_px: int = 0):
@@ -262,8 +285,7 @@ def read_correspondences(path) -> tuple[np.ndarray, np.ndarray]:
     Returns ``(p_world_m (N, 3), uv_px (N, 2))``."""
     path = Path(path)
     cols = ("x_m", "y_m", "z_m", "u_px", "v_px")
-    if not path.is_file():
-        raise InputFileError(f"correspondence file not found: {path}")
+    check_input_file(path, "correspondence file")
     try:
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))

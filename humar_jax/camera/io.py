@@ -24,7 +24,6 @@ the check. Every rig is checked by :func:`~humar_jax.camera.model.validate_rig` 
 
 from __future__ import annotations
 
-import contextlib
 import json
 import re
 import tomllib
@@ -35,9 +34,12 @@ import numpy as np
 
 from humar_jax.camera.model import CameraRig, make_rig, validate_rig
 from humar_jax.errors import CalibrationError, InputFileError
+from humar_jax.io.safe import check_input_file, staged, write_text
 
 #: A camera farther than this from the world origin means the file is not in metres.
 MAX_CAMERA_DISTANCE_M = 50.0
+#: Where cameras usually stand (m from the origin): picks the likelier unit of a non-metre file.
+TYPICAL_CAMERA_DISTANCE_M = 3.0
 UNIT_SCALE_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
@@ -57,8 +59,7 @@ def read_calibration(path, units: str | None = None, cameras: list[str] | None =
     path = Path(path)
     if units is not None and units not in UNIT_SCALE_TO_M:
         raise CalibrationError(f"unknown length unit {units!r}: use one of {sorted(UNIT_SCALE_TO_M)}")
-    if not path.is_file():
-        raise InputFileError(f"calibration file not found: {path}")
+    check_input_file(path, "calibration file")
     if path.stat().st_size == 0:
         raise InputFileError(f"calibration file is empty: {path}")
     name = path.name.lower()
@@ -155,7 +156,7 @@ def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -
         value = str(v).lower() if isinstance(v, bool) else (repr(float(v)) if isinstance(v, (int, float))
                                                               else json.dumps(str(v)))
         lines.append(f"{_toml_key(k)} = {value}")
-    _atomic_write(path, "\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -327,11 +328,12 @@ def write_calibration_opencv(path, rig: CameraRig) -> Path:
     path = Path(path)
     validate_rig(rig)
     names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
-    tmp = path.with_name(path.name + ".tmp" + path.suffix)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
+    with staged(path) as (tmp,):
+        _write_opencv(cv2, tmp, path, rig, names)
+    return path
+
+
+def _write_opencv(cv2, tmp: Path, path: Path, rig: CameraRig, names) -> None:
     fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
     if not fs.isOpened():
         raise InputFileError(f"cannot write {path} (is its folder writable?)")
@@ -349,8 +351,6 @@ def write_calibration_opencv(path, rig: CameraRig) -> Path:
         if rig.size_wh:
             fs.write(f"size_{n}", np.asarray(rig.size_wh[i], np.float64).reshape(1, 2))
     fs.release()
-    tmp.replace(path)
-    return path
 
 
 # --------------------------------------------------------------------------------------------------
@@ -393,11 +393,17 @@ def _refuse_millimetres(rig: CameraRig, path: Path) -> None:
     dist_m = np.linalg.norm(np.asarray(rig.camera_centres_world_m(), np.float64), axis=-1)
     far = float(np.nanmax(dist_m)) if dist_m.size else 0.0
     if far > MAX_CAMERA_DISTANCE_M:
+        # the unit that puts the cameras (median distance) nearest a room-scale TYPICAL_CAMERA_DISTANCE_M
+        typical = float(np.nanmedian(dist_m))
+        unit = min(("cm", "mm"), key=lambda u: abs(np.log(typical * UNIT_SCALE_TO_M[u] / TYPICAL_CAMERA_DISTANCE_M)))
+        other = "mm" if unit == "cm" else "cm"
         raise CalibrationError(
             f"{path}: a camera is {far:.0f} length units from the world origin; lengths must be metres "
             f"and no camera is expected beyond {MAX_CAMERA_DISTANCE_M:.0f} m, so this calibration is "
-            "most likely in millimetres. Pass `--units mm` (read_calibration(..., units='mm')) to "
-            "convert it, or `--units m` if it really is in metres.")
+            f"most likely in {'centimetres' if unit == 'cm' else 'millimetres'} (cameras about "
+            f"{typical * UNIT_SCALE_TO_M[unit]:.1f} m away). Pass `--units {unit}` (read_calibration(..., "
+            f"units='{unit}')) to convert it, `--units {other}` if it is in {other}, or `--units m` if it "
+            "really is in metres.")
 
 
 def _scale(rig: CameraRig, factor: float) -> CameraRig:
@@ -452,16 +458,3 @@ def _fmt(a) -> str:
 
 def _toml_key(key: str) -> str:
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(text)
-        tmp.replace(path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink(missing_ok=True)
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
-

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+#: Longest ``--window`` (frames): each frame re-runs the network over the window.
+MAX_WINDOW = 600
+#: Most ``window x frames`` steps of the windowed mode (its windows are built in memory at once).
+MAX_WINDOW_STEPS = 5_000_000
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trc", required=True, help="input TRC of named keypoints (Pose2Sim / OpenCap names)")
@@ -34,30 +39,27 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.validate import check_subject
     from humar_jax.io.trc import read_trc_world, write_trc
 
-    from humar_jax.errors import ConfigError, InputFileError
+    from humar_jax.io.safe import check_outputs
+    from humar_jax.validate import check_count
 
     check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
-    if args.window < 0:
-        raise ConfigError(f"--window must be 0 (streaming) or a number of frames, got {args.window}")
+    check_count("--window", args.window, 0, MAX_WINDOW, "0 streams; OpenCap's real-time mode uses 30")
+    check_outputs({"--trc": args.trc, "--model": args.model}, {"--out": args.out})
     if args.model:
         from humar_jax.augmenter.train import load_trained
 
         aug = load_trained(args.model)
     else:
         aug = A.load_augmenter(args.weights)
-    trc, p_world, up = read_trc_world(args.trc, args.up)
-    if args.up is not None:
-        from humar_jax.io.trc import detect_up_axis
-
-        guess = detect_up_axis(trc.names, trc.xyz)
-        if guess in ("y", "z") and guess != up:
-            raise InputFileError(
-                f"{args.trc}: --up {up} given, but the head keypoints are above the feet along "
-                f"{guess.upper()}, so the file is {guess.upper()}-up; the markers would be wrong. "
-                f"Pass --up {guess} or leave --up out to use the detected axis."
-            )
+    trc, p_world, up = read_trc_world(args.trc, args.up, verify_up=True)
     kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
     A.check_keypoint_scale(kp, args.height, source=str(args.trc))
+    if args.window * trc.num_frames > MAX_WINDOW_STEPS:  # (T, N) windows are held in memory at once
+        from humar_jax.errors import ConfigError
+
+        raise ConfigError(f"--window {args.window} over {trc.num_frames} frames is {args.window * trc.num_frames:.3g} "
+                          f"network steps, more than the {MAX_WINDOW_STEPS:.0e} allowed; use a smaller --window "
+                          "or split the trial")
     if args.window > 0:
         markers = np.asarray(A.augment_windowed(aug, kp, args.height, args.mass, window=args.window), dtype=float)
     else:
@@ -73,10 +75,7 @@ def run(args: argparse.Namespace) -> int:
         shift = float(np.nanmin(markers[..., 2])) - 0.01
         out[..., 2] -= shift
     names = [trc.names[i] for i in keep] + list(aug.marker_names)
-    try:
-        write_trc(args.out, names, out, trc.rate_hz, up=up, units=trc.units, start_frame=int(trc.frame_numbers[0]))
-    except OSError as exc:
-        raise InputFileError(f"cannot write {args.out}: {exc.strerror or exc}") from None
+    write_trc(args.out, names, out, trc.rate_hz, up=up, units=trc.units, start_frame=int(trc.frame_numbers[0]))
     flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
     print(
         f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "

@@ -1,8 +1,8 @@
 """``humar calibrate``: checkerboard intrinsics, solvePnP extrinsics, calibration file conversion.
 
     humar calibrate intrinsics --images DIR [DIR ...] --corners 4 7 --square-mm 60 --out calib.toml
-    humar calibrate extrinsics --calib calib.toml --board-images IMG [IMG ...] --corners 4 7 --square-mm 60
-    humar calibrate extrinsics --calib calib.toml --points cam01.csv [cam02.csv ...]
+    humar calibrate extrinsics --calib calib.toml --board-images IMG [IMG ...] --corners 4 7 --square-mm 60 --out new.toml
+    humar calibrate extrinsics --calib calib.toml --points cam01.csv [cam02.csv ...] --out new.toml
     humar calibrate convert Calib.qca.txt calib.toml        (any readable format -> Pose2Sim TOML)
     humar calibrate show calib.toml
 
@@ -60,7 +60,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     board_args(p, required=False)
     p.add_argument("--cameras", nargs="+", help="names of the cameras the images/files belong to "
                                                 "(default: all cameras of --calib, in order)")
-    p.add_argument("--out", help="Pose2Sim TOML to write (default: overwrite --calib if it is a .toml)")
+    p.add_argument("--out", required=True, help="Pose2Sim TOML to write (not --calib: an input is never overwritten)")
     p.set_defaults(func=run_extrinsics)
 
     p = sub.add_parser("convert", help="convert a calibration (qca, yml, json, toml) to Pose2Sim TOML or OpenCV YAML")
@@ -79,10 +79,15 @@ def register(parser: argparse.ArgumentParser) -> None:
 def _board(args):
     from humar_jax.camera.checkerboard import Board
     from humar_jax.errors import ConfigError
+    from humar_jax.validate import check_count, check_range
 
     if args.corners is None or args.square_mm is None:
         raise ConfigError("--board-images needs --corners COLS ROWS and --square-mm")
-    return Board(corners_cols_rows=tuple(args.corners), square_m=args.square_mm / 1000.0)
+    cols, rows = (check_count(f"--corners {what}", v, 2, 100, "inner corners of the board")
+                  for what, v in zip(("COLS", "ROWS"), args.corners))
+    square_mm = check_range("--square-mm", args.square_mm, 1.0, 1000.0, "the side of one square in millimetres")
+    check_count("--detect-max-px", args.detect_max_px, 0, 100_000)
+    return Board(corners_cols_rows=(cols, rows), square_m=square_mm / 1000.0)
 
 
 def _print_table(rig, rms=None, file=None) -> None:
@@ -111,8 +116,12 @@ def run_intrinsics(args) -> int:
     from humar_jax.camera.model import make_rig
     from humar_jax.camera.checkerboard import IntrinsicsConfig, calibrate_intrinsics, list_images
     from humar_jax.errors import ConfigError
+    from humar_jax.io.safe import check_outputs
+    from humar_jax.validate import check_count
 
     board = _board(args)
+    check_count("--min-images", args.min_images, 1, 10_000)
+    check_outputs({"--images": args.images, "--update": args.update}, {"--out": args.out})
     cfg = IntrinsicsConfig(fix_k3=not args.fit_k3, fix_principal_point=args.fix_principal_point,
                            fix_aspect_ratio=args.fix_aspect_ratio, detect_max_px=args.detect_max_px,
                            min_images=args.min_images, progress=sys.stderr.isatty())
@@ -167,12 +176,12 @@ def run_extrinsics(args) -> int:
     from humar_jax.camera.model import make_rig
     from humar_jax.camera.checkerboard import extrinsics_from_board_image, read_correspondences, solve_extrinsics
     from humar_jax.errors import ConfigError
+    from humar_jax.io.safe import check_outputs
 
-    base = read_calibration(args.calib, units=args.units)
-    out = args.out or (args.calib if str(args.calib).endswith(".toml") else None)
-    if out is None:
-        raise ConfigError("--out is required when --calib is not a .toml file")
     sources = args.board_images or args.points
+    check_outputs({"--calib": args.calib, "--board-images/--points": sources}, {"--out": args.out})
+    base = read_calibration(args.calib, units=args.units)
+    out = args.out
     names = list(args.cameras or base.names)
     unknown = [n for n in names if n not in base.names]
     if unknown:
@@ -201,7 +210,9 @@ def run_convert(args) -> int:
     from humar_jax.camera.io import read_calibration, write_calibration_opencv, write_calibration_toml
 
     from humar_jax.errors import ConfigError
+    from humar_jax.io.safe import check_outputs
 
+    check_outputs({"SRC": args.src}, {"DST": args.dst})
     dst = str(args.dst).lower()
     if not dst.endswith((".toml", ".yml", ".yaml", ".xml")):
         raise ConfigError(f"{args.dst}: the output must end with .toml (Pose2Sim) or .yml/.yaml/.xml (OpenCV)")

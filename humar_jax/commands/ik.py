@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+#: Most LM iterations per frame ``--iterations`` accepts.
+MAX_ITERATIONS = 200
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trc", required=True, help="marker TRC with OpenCap-named markers (e.g. *_LSTM.trc)")
@@ -40,23 +43,26 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import read_trc_world
     from humar_jax.errors import ConfigError
-    from humar_jax.validate import check_subject
+    from humar_jax.io.safe import check_outputs
+    from humar_jax.validate import check_count, check_range, check_subject
     from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
 
     check_subject(args.height, args.mass)
+    check_outputs({"--trc": args.trc, "--static-trc": args.static_trc}, {"--out": args.out})
     config = ik.default_config()
     if args.iterations is not None:
-        if args.iterations < 1:
-            raise ConfigError("--iterations must be >= 1")
-        config = dataclasses.replace(config, iterations=args.iterations)
+        iterations = check_count("--iterations", args.iterations, 1, MAX_ITERATIONS,
+                                 "LM converges in about 8; more only costs time")
+        config = dataclasses.replace(config, iterations=iterations)
     if args.keypoint_weight is not None:
-        config = dataclasses.replace(config, keypoint_weight=args.keypoint_weight)
-    trc, p_world, up = read_trc_world(args.trc, up=args.up)
+        weight = check_range("--keypoint-weight", args.keypoint_weight, 0.0, 1e3, "a weight relative to the markers' 1")
+        config = dataclasses.replace(config, keypoint_weight=weight)
+    trc, p_world, up = read_trc_world(args.trc, up=args.up, verify_up=True)
     model, static = None, None
     if args.static_trc and args.static == "auto":
         raise ConfigError("--static auto calibrates on the trial itself; it cannot be combined with --static-trc")
     if args.static_trc:
-        st, p_static, _ = read_trc_world(args.static_trc, up=args.up)
+        st, p_static, _ = read_trc_world(args.static_trc, up=args.up, verify_up=True)
         window = parse_frame_range(args.static, st.num_frames) if args.static else (0, st.num_frames)
         model = build_model(p_static, st.names, args.height, args.mass, window)
         how = f"calibrated on {args.static_trc} frames {window[0]}:{window[1]}"

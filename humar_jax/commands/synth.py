@@ -30,6 +30,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
+    from humar_jax import interrupts
     from humar_jax.synth import noise
     from humar_jax.synth.files import write_dataset
     from humar_jax.synth.render import RenderConfig
@@ -44,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     path = write_dataset(args.out, config, RenderConfig(rig=args.rig, noise=nc), seed=args.seed,
                          overwrite=args.overwrite, progress=not args.no_progress)  # fmt: skip
+    if not args.derived:
+        interrupts.done()  # the dataset is complete: a late Ctrl-C does not make it exit 130
     size = sum(p.stat().st_size for p in path.parent.rglob("*") if p.is_file())
     print(f"wrote {path.parent}: {args.subjects} x {args.trials} trials at {args.rate_hz:g} Hz "
           f"({size / 1e6:.1f} MB) in {time.perf_counter() - t0:.1f} s")  # fmt: skip
@@ -55,10 +58,12 @@ def run(args: argparse.Namespace) -> int:
 def _derive(args: argparse.Namespace, overwrite: bool) -> int:
     import time
 
+    from humar_jax import interrupts
     from humar_jax.pipeline.derived import derive_dataset
     from humar_jax.synth.files import SynthDataset
 
     t0 = time.perf_counter()
     out = derive_dataset(SynthDataset(args.out), overwrite=overwrite, progress=not args.no_progress)
+    interrupts.done()
     print(f"wrote derived inputs to {out} in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -48,22 +48,18 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from humar_jax.errors import ConfigError
+    from humar_jax.io.safe import check_outputs
+    from humar_jax.validate import check_count, check_positive_or_inf, check_range, check_rate_hz
 
-    if args.rate <= 0:
-        raise ConfigError(f"--rate must be positive, got {args.rate}")
-    if args.min_cameras < 2:
-        raise ConfigError(f"--min-cameras must be >= 2, got {args.min_cameras}")
-    if args.interp_max_gap < 0:
-        raise ConfigError(f"--interp-max-gap must be >= 0, got {args.interp_max_gap}")
-    if args.refine_steps < 0:
-        raise ConfigError(f"--refine-steps must be >= 0, got {args.refine_steps}")
-    if not args.likelihood_threshold >= 0:
-        raise ConfigError(f"--likelihood-threshold must be >= 0, got {args.likelihood_threshold}")
-    if not args.reproj_threshold > 0:
-        raise ConfigError(f"--reproj-threshold must be positive, got {args.reproj_threshold}")
-    if not args.max_spread_m > 0:
-        raise ConfigError(f"--max-spread-m must be positive (or inf), got {args.max_spread_m}")
+    check_rate_hz("--rate", args.rate)
+    check_count("--min-cameras", args.min_cameras, 2, 1000)
+    check_count("--interp-max-gap", args.interp_max_gap, 0, 100_000)
+    check_count("--refine-steps", args.refine_steps, 0, 100, "Gauss-Newton converges in a few steps")
+    check_count("--person", args.person, 0, 10_000)
+    check_range("--likelihood-threshold", args.likelihood_threshold, 0.0, 1.0, "keypoint confidences are in [0, 1]")
+    check_positive_or_inf("--reproj-threshold", args.reproj_threshold)
+    check_positive_or_inf("--max-spread-m", args.max_spread_m)
+    check_outputs({"--calib": args.calib, "--pose": args.pose}, {"--out": args.out, "--csv": args.csv})
 
 
 def _triangulate_chunks(rig, uv, conf, config):
@@ -71,6 +67,7 @@ def _triangulate_chunks(rig, uv, conf, config):
     ``CHUNK_FRAMES`` frames per call (the last chunk padded, so one compiled shape serves any length)."""
     import numpy as np
 
+    from humar_jax import interrupts
     from humar_jax.triangulation import triangulate
 
     T = uv.shape[0]
@@ -81,6 +78,7 @@ def _triangulate_chunks(rig, uv, conf, config):
         u = np.pad(uv[start:stop], ((0, pad), (0, 0), (0, 0), (0, 0)), constant_values=np.nan)
         c = np.pad(conf[start:stop], ((0, pad), (0, 0), (0, 0)))
         res = triangulate(rig, u, c, config)
+        interrupts.checkpoint()
         parts.append([np.asarray(a)[: stop - start] for a in (res.p_world_m, res.valid, res.reproj_px, res.views_used)])
     p, valid, reproj, used = (np.concatenate(a) for a in zip(*parts))
     return p.astype(float), valid, reproj.astype(float), used
@@ -127,6 +125,9 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax import skeletons
     from humar_jax.camera.io import read_calibration
     from humar_jax.io import openpose_json
+    from pathlib import Path
+
+    from humar_jax.io.safe import staged
     from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
     from humar_jax.triangulation import TriangulationConfig, fill_gaps
@@ -157,18 +158,18 @@ def run(args: argparse.Namespace) -> int:
     p, valid, reproj, used = _triangulate_chunks(rig, kp[..., :2], kp[..., 2], config)
     p_out, interpolated = fill_gaps(p, args.interpolation, args.interp_max_gap)
     names = list(skel.trc_order)
-    try:
-        write_trc(args.out, names, p_out, args.rate, up=args.up, units="m",
-                  start_frame=int(seq.frame_numbers[0]) + 1)
+    if not valid.any():  # nothing passed the thresholds: an all-NaN file would only hide the mistake
+        raise InputFileError(_quality_warnings(args, rig, valid, used)[0] + "; nothing was written")
+    with staged(args.out, args.csv) as (out_tmp, csv_tmp):  # both files or neither
+        write_trc(out_tmp, names, p_out, args.rate, up=args.up, units="m",
+                  start_frame=int(seq.frame_numbers[0]) + 1, file_name=Path(args.out).name)
         if args.csv:
             from humar_jax.io.csv import KeypointTable, write_keypoints_csv
 
             frames = seq.frame_numbers + 1
-            write_keypoints_csv(args.csv, KeypointTable(
+            write_keypoints_csv(csv_tmp, KeypointTable(
                 names=tuple(names), frame_numbers=frames, time_s=frames / args.rate, p_world_m=p,
                 valid=valid, reproj_px=reproj))  # the per-frame triangulation, before interpolation
-    except OSError as exc:
-        raise InputFileError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     _print_summary(args, rig, valid, reproj, used, p_out, interpolated)
     for message in _quality_warnings(args, rig, valid, used):
         print(f"warning: {message}", file=sys.stderr)

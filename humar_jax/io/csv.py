@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from humar_jax.errors import InputFileError
+from humar_jax.io.safe import atomic_write, check_input_file
 
 _FIELDS = ("x_m", "y_m", "z_m", "valid", "reproj_px")
 
@@ -52,8 +53,7 @@ def write_keypoints_csv(path: str | Path, table: KeypointTable) -> Path:
     p = np.asarray(table.p_world_m, float)
     assert p.shape == (T, K, 3), f"p_world_m must be ({T}, {K}, 3), got {p.shape}"
     assert len(table.names) == K and table.frame_numbers.shape == (T,) and table.time_s.shape == (T,)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         fh.write("# humar-jax triangulated keypoints: world frame (Z up), metres; "
                  "valid 0/1; reproj_px = mean reprojection error over the views used\n")
         w = csv.writer(fh)
@@ -72,8 +72,7 @@ def write_keypoints_csv(path: str | Path, table: KeypointTable) -> Path:
 def read_keypoints_csv(path: str | Path) -> KeypointTable:
     """Read a file written by :func:`write_keypoints_csv`; :class:`InputFileError` when malformed."""
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"CSV file not found: {path}")
+    check_input_file(path, "CSV file")
     lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
     if not lines:
         raise InputFileError(f"{path} is empty: no header row")

@@ -28,6 +28,7 @@ import numpy as np
 
 from humar_jax.body.dofs import DOF_NAMES, NUM_DOFS, ROOT_NAMES
 from humar_jax.errors import InputFileError
+from humar_jax.io.safe import check_input_file, write_text
 
 #: Column labels written by :func:`write_mot` (after ``time``).
 MOT_COLUMNS: tuple[str, ...] = ROOT_NAMES + DOF_NAMES
@@ -74,9 +75,7 @@ def write_mot(
         "\t".join(("time",) + MOT_COLUMNS),
     ]
     rows = ["\t".join(f"{v:.8f}" if np.isfinite(v) else "nan" for v in row) for row in data]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(header + rows) + "\n")
-    return path
+    return write_text(path, "\n".join(header + rows) + "\n")
 
 
 def read_mot(path: str | Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
@@ -90,8 +89,7 @@ def read_mot(path: str | Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
         truncated rows.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"motion file not found: {path}")
+    check_input_file(path, "motion file")
     lines = path.read_text(errors="replace").splitlines()
     try:
         end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")

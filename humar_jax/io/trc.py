@@ -26,11 +26,16 @@ import numpy as np
 
 from humar_jax.conventions import LENGTH_UNITS_M, world_from_yup, yup_from_world
 from humar_jax.errors import InputFileError
+from humar_jax.io.safe import check_input_file, write_text
 
 
 # Marker-name fragments used to detect the up axis (upper-body vs foot markers).
 _TOP_HINTS = ("head", "nose", "neck", "c7", "shoulder", "eye", "ear")
 _BOTTOM_HINTS = ("ankle", "heel", "toe", "calc", "meta", "foot")
+#: A coordinate beyond this (metres, after the file's units) is a corrupt cell, not a position.
+MAX_ABS_M = 1e4
+#: Plausible ``DataRate`` range, Hz.
+RATE_RANGE_HZ = (1e-3, 1e5)
 
 
 @dataclass(frozen=True)
@@ -75,9 +80,12 @@ def _parse_float(cell: str) -> float:
 def read_trc(path: str | Path) -> Trc:
     """Read a TRC file. Raises :class:`InputFileError` on a missing, empty, malformed or truncated file."""
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"TRC file not found: {path}")
-    lines = path.read_text(errors="replace").splitlines()
+    check_input_file(path, "TRC file")
+    try:
+        text = path.read_text(errors="replace")
+    except OSError as exc:
+        raise InputFileError(f"cannot read TRC file {path}: {exc.strerror or exc}") from None
+    lines = text.splitlines()
     if len(lines) < 5:
         raise InputFileError(f"{path} is not a TRC file: it has {len(lines)} lines, a TRC header has 5")
     if not lines[0].startswith("PathFileType"):
@@ -94,6 +102,12 @@ def read_trc(path: str | Path) -> Trc:
         raise InputFileError(f"{path}: malformed TRC header line 3 ({exc!s})") from None
     if units not in LENGTH_UNITS_M:
         raise InputFileError(f"{path}: unknown TRC units {units!r} (expected m, mm or cm)")
+    lo, hi = RATE_RANGE_HZ
+    if not lo <= rate_hz <= hi:  # also NaN
+        raise InputFileError(f"{path}: header DataRate {header['DataRate']!r} is not a frame rate; it must be a "
+                             f"positive number of Hz (in [{lo:g}, {hi:g}]): fix line 3 of the file")
+    if n_markers < 1 or n_frames_header < 0:
+        raise InputFileError(f"{path}: header NumMarkers {n_markers} / NumFrames {n_frames_header} must be positive")
     name_cells = lines[3].split("\t")[2:]
     names = tuple(c.strip() for c in name_cells if c.strip())
     if len(names) != n_markers:
@@ -101,6 +115,8 @@ def read_trc(path: str | Path) -> Trc:
             f"{path}: header says {n_markers} markers but the name line holds {len(names)}"
         )
     rows = []
+    width = 2 + 3 * n_markers
+    last = max((i for i, line in enumerate(lines) if line.strip()), default=0)
     for lineno, line in enumerate(lines[5:], start=6):
         if not line.strip():
             continue
@@ -109,11 +125,14 @@ def read_trc(path: str | Path) -> Trc:
             values = [_parse_float(c) for c in cells]
         except ValueError:
             raise InputFileError(f"{path}:{lineno}: non-numeric value in a data row") from None
-        if len(values) < 2 + 3 * n_markers:
-            # OpenSim may drop trailing empty cells of missing markers: pad them as NaN,
-            # but a row cut mid-number (truncated write) is still caught by the frame count below.
-            values += [math.nan] * (2 + 3 * n_markers - len(values))
-        rows.append(values[: 2 + 3 * n_markers])
+        if len(values) < width:
+            if lineno - 1 == last and not text.endswith(("\n", "\r")):
+                raise InputFileError(f"{path}:{lineno}: the last row holds {len(values)} of {width} values and the "
+                                     "file does not end with a new line: it is truncated (an interrupted write?); "
+                                     "export it again or delete that row")
+            # OpenSim may drop trailing empty cells of missing markers: pad them as NaN.
+            values += [math.nan] * (width - len(values))
+        rows.append(values[:width])
     if not rows:
         raise InputFileError(f"{path}: the TRC holds no data rows")
     if len(rows) < n_frames_header:
@@ -121,6 +140,7 @@ def read_trc(path: str | Path) -> Trc:
             f"{path} is truncated: its header says {n_frames_header} frames but it holds {len(rows)}"
         )
     data = np.asarray(rows, dtype=float)
+    _check_values(path, data, names, LENGTH_UNITS_M[units])
     return Trc(
         names=names,
         xyz=data[:, 2:].reshape(len(rows), n_markers, 3),
@@ -129,6 +149,25 @@ def read_trc(path: str | Path) -> Trc:
         frame_numbers=data[:, 0].astype(np.int64),
         time_s=data[:, 1],
     )
+
+
+def _check_values(path: Path, data: np.ndarray, names: tuple[str, ...], scale_m: float) -> None:
+    """Refuse non-finite times and coordinates beyond :data:`MAX_ABS_M` (a corrupt cell such as 1e30,
+    which would otherwise pass into filters and shift the frames around it), naming row and column."""
+    bad_t = ~np.isfinite(data[:, :2]).all(axis=1)
+    if bad_t.any():
+        r = int(np.argmax(bad_t))
+        raise InputFileError(f"{path}: data row {r + 1} has a missing or non-finite Frame# / Time; every row "
+                             "needs both")
+    with np.errstate(invalid="ignore"):
+        bad = np.abs(data[:, 2:]) * scale_m > MAX_ABS_M
+    bad |= np.isinf(data[:, 2:])
+    if bad.any():
+        r, c = (int(i) for i in np.argwhere(bad)[0])
+        raise InputFileError(
+            f"{path}: data row {r + 1} (frame {data[r, 0]:g}), marker {names[c // 3]} {'XYZ'[c % 3]} = "
+            f"{data[r, 2 + c]:g}: beyond {MAX_ABS_M:g} m, so the file is corrupt there; fix or blank (nan) "
+            "that cell")
 
 
 def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str | None:
@@ -152,21 +191,49 @@ def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str |
     return "xyz"[axis]
 
 
-def read_trc_world(path: str | Path, up: str | None = None) -> tuple[Trc, np.ndarray, str]:
+def _undetected_reason(path, names, xyz_m: np.ndarray) -> str:
+    """Why :func:`detect_up_axis` gave no answer, in words a user can act on."""
+    if not np.isfinite(xyz_m).any():
+        return f"{path}: every coordinate of the TRC is missing (nan); there are no positions to use"
+    low = [n.lower() for n in names]
+    top = [i for i, n in enumerate(low) if any(h in n for h in _TOP_HINTS)]
+    bottom = [i for i, n in enumerate(low) if any(h in n for h in _BOTTOM_HINTS)]
+    if not top or not bottom:
+        return (f"{path}: cannot tell whether the TRC is Y-up or Z-up: no head and foot markers among its names; "
+                "pass the convention explicitly (--up y or --up z)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        diff = np.nanmean(xyz_m[:, top], axis=(0, 1)) - np.nanmean(xyz_m[:, bottom], axis=(0, 1))
+    if not np.all(np.isfinite(diff)):
+        return (f"{path}: the head or the foot markers are missing (nan) in every frame, so the up axis cannot "
+                "be detected; pass --up y or --up z, or check the export")
+    axis = "XYZ"[int(np.argmax(np.abs(diff)))]
+    return (f"{path}: the head markers are below the feet along {axis} ({diff[int(np.argmax(np.abs(diff)))]:+.2f} m):"
+            f" the TRC is upside down (a {axis} axis flipped on export?); fix the export, or pass --up y or --up z "
+            "if it really is so")
+
+
+def read_trc_world(path: str | Path, up: str | None = None, verify_up: bool = False) -> tuple[Trc, np.ndarray, str]:
     """Read a TRC and return ``(trc, p_world_m, up)`` with ``p_world_m`` ``(frames, M, 3)`` Z-up metres.
 
     Args:
         up: the file's up axis, ``"y"`` (OpenSim/Pose2Sim/OpenCap) or ``"z"``; detected when ``None``.
+        verify_up: refuse an ``up`` that contradicts the head and foot markers (e.g. ``--up y`` on a
+            Z-up file, which would be fitted as a person lying down).
     """
     trc = read_trc(path)
     xyz_m = trc.xyz * LENGTH_UNITS_M[trc.units]
     if up is None:
         up = detect_up_axis(trc.names, xyz_m)
         if up is None:
+            raise InputFileError(_undetected_reason(path, trc.names, xyz_m))
+    elif verify_up:
+        guess = detect_up_axis(trc.names, xyz_m)
+        if guess in ("y", "z") and guess != up.lower():
             raise InputFileError(
-                f"{path}: cannot tell whether the TRC is Y-up or Z-up from its marker names; "
-                "pass the convention explicitly (--up y or --up z)"
-            )
+                f"{path}: --up {up} given, but the head markers are above the feet along {guess.upper()}, so the "
+                f"file is {guess.upper()}-up; the result would be wrong. Pass --up {guess} or leave --up out "
+                "to use the detected axis.")
     up = up.lower()
     if up == "y":
         p_world = world_from_yup(xyz_m)
@@ -185,6 +252,7 @@ def write_trc(
     up: str = "y",
     units: str = "m",
     start_frame: int = 1,
+    file_name: str | None = None,
 ) -> Path:
     """Write world-frame marker positions ``(frames, M, 3)`` (Z-up, metres) to a TRC.
 
@@ -193,6 +261,7 @@ def write_trc(
         units: ``"m"``, ``"mm"`` or ``"cm"``.
         start_frame: number of the first frame in the ``Frame#`` column; the ``Time`` column is
             ``frame / rate_hz``, as Pose2Sim writes it (frame 1 at ``1/rate``).
+        file_name: the name in the header line (default ``path``'s; give it when ``path`` is a temporary).
     NaN values are written as ``nan``, which OpenSim (``TimeSeriesTableVec3``, ``MarkerData``, the IK
     tool) reads as a missing marker; empty cells would not do: OpenSim 4 rejects a row that ends in
     empty cells (a missing last marker).
@@ -201,7 +270,7 @@ def write_trc(
     p = np.asarray(p_world_m, dtype=float)
     if p.ndim != 3 or p.shape[-1] != 3 or p.shape[1] != len(names):
         raise ValueError(f"p_world_m must be (frames, {len(names)}, 3), got {p.shape}")
-    if rate_hz <= 0:
+    if not rate_hz > 0:
         raise ValueError(f"rate_hz must be positive, got {rate_hz}")
     if up not in ("y", "z") or units not in LENGTH_UNITS_M:
         raise ValueError(f"up must be 'y' or 'z' and units one of {', '.join(LENGTH_UNITS_M)}; got {up!r}, {units!r}")
@@ -209,7 +278,7 @@ def write_trc(
     xyz = xyz / LENGTH_UNITS_M[units]
     n_frames, n_markers = p.shape[:2]
     out = [
-        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        f"PathFileType\t4\t(X/Y/Z)\t{file_name or path.name}",
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
         f"{rate_hz:g}\t{rate_hz:g}\t{n_frames}\t{n_markers}\t{units}\t{rate_hz:g}\t{start_frame}\t{n_frames}",
         "Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t",
@@ -219,6 +288,4 @@ def write_trc(
         cells = [str(start_frame + f), repr(float((start_frame + f) / rate_hz))]
         cells += ["nan" if not np.isfinite(v) else repr(float(v)) for v in xyz[f].ravel()]
         out.append("\t".join(cells))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(out) + "\n")
-    return path
+    return write_text(path, "\n".join(out) + "\n")

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,7 +85,9 @@ def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) ->
 def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = False, progress: bool = True,
                    keys=None) -> Path:
     """Compute (or reuse the cached) derived inputs of every trial of ``ds`` (a SynthDataset)."""
+    from humar_jax import interrupts
     from humar_jax.augmenter.net import load_augmenter
+    from humar_jax.io.safe import atomic_write
 
     config = config or default_config()
     aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
@@ -110,12 +111,12 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
         bar = tqdm(total=len(keys), unit="trial", desc="derived")
     for s, t in keys:
         path = out / f"s{s:02d}_t{t:02d}.npz"
+        interrupts.checkpoint()
         if not path.exists():
             arrays = derive_trial(ds.trial(s, t), rig, ds.subject(s), aug, config)
-            tmp = path.with_name(path.name + ".part")
-            with open(tmp, "wb") as fh:
+            interrupts.checkpoint()
+            with atomic_write(path, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
-            os.replace(tmp, path)
         if bar is not None:
             bar.update(1)
     if bar is not None:

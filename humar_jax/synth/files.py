@@ -11,10 +11,12 @@ The manifest is written last, so a folder with a manifest is a complete dataset.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 import zipfile
 import zlib
@@ -23,7 +25,7 @@ from typing import Iterator
 
 import numpy as np
 
-from humar_jax import __version__
+from humar_jax import __version__, interrupts
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.body.topology import JOINT_NAMES
@@ -85,11 +87,19 @@ def check_writable(out_dir: Path, overwrite: bool) -> Path:
     return out_dir
 
 
-def _atomic_savez(path: Path, arrays: dict) -> None:
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    os.replace(tmp, path)
+def _listed_trials(out_dir: Path) -> set[str]:
+    """Trial files (``trials/...npz``) of the dataset already in ``out_dir``, from its manifest."""
+    try:
+        listed = {str(f["file"]) for f in json.loads((out_dir / "manifest.json").read_text())["files"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
+    return {f for f in listed if f.startswith("trials/") and "/" not in f[len("trials/"):]}
+
+
+def _remove_if_empty(*folders: Path) -> None:
+    for folder in folders:
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = None, seed: int = 0,
@@ -99,27 +109,62 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
     config.validate()
     if render.rig not in rigs.RIG_KINDS:
         raise ConfigError(f"unknown rig {render.rig!r}; choose one of {', '.join(rigs.RIG_KINDS)}")
+    created = [p for p in (Path(out_dir) / "trials", Path(out_dir)) if not p.exists()]
     out_dir = check_writable(Path(out_dir), overwrite)
-    (out_dir / "manifest.json").unlink(missing_ok=True)  # only reached with --overwrite; written again last
+    jobs = [(s, r) for s in range(config.num_subjects) for r in range(config.trials_per_subject)]
+    old = _listed_trials(out_dir)  # only a dataset's own trials may be replaced or removed
+    foreign = [f"trials/{trial_name(s, r)}.npz" for s, r in jobs]
+    foreign = [f for f in foreign if (out_dir / f).exists() and f not in old]
+    if foreign:
+        raise ConfigError(f"{out_dir} holds {foreign[0]} (and {len(foreign) - 1} more) that belong to no dataset "
+                          "manifest; they would be replaced. Move them away or choose another --out")
+    # Trials go to a hidden staging folder first: an error or Ctrl-C leaves out_dir as it was.
+    staging = Path(tempfile.mkdtemp(dir=out_dir, prefix=".synth-staging-"))
+    try:
+        manifest = _render_all(config, render, seed, jobs, staging, progress)
+        with interrupts.deferred():  # the swap: all trials and the manifest, or nothing
+            (out_dir / "manifest.json").unlink(missing_ok=True)
+            for f in manifest["files"]:
+                os.replace(staging / Path(f["file"]).name, out_dir / f["file"])
+            os.replace(staging / "manifest.json", out_dir / "manifest.json")
+            for stale in old - {f["file"] for f in manifest["files"]}:  # trials of a replaced, larger dataset
+                (out_dir / stale).unlink(missing_ok=True)
+    except OSError as exc:
+        raise InputFileError(f"cannot write the dataset to {out_dir}: {exc.strerror or exc}; nothing was "
+                             "changed there") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+        if not (out_dir / "manifest.json").exists():
+            _remove_if_empty(*created)
+    return out_dir / "manifest.json"
+
+
+def _render_all(config: SessionConfig, render: RenderConfig, seed: int, jobs, staging: Path, progress: bool) -> dict:
+    """Render every trial into ``staging`` (``<name>.npz`` and ``manifest.json``); returns the manifest."""
     subjects = sample_subjects(config, seed)
     deck = deal_cue_kinds(config, seed)
-    jobs = [(s, r) for s in range(config.num_subjects) for r in range(config.trials_per_subject)]
     files = []
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), unit="trial", desc="humar synth")
-    for s, r in jobs:
-        arrays = render_trial(config, render, subjects[s], r, deck[s, r], seed)
-        arrays = {k: v for k, v in arrays.items() if k not in NOT_STORED}
-        name = trial_name(s, r)
-        _atomic_savez(out_dir / "trials" / f"{name}.npz", arrays)
-        files.append(dict(name=name, subject=s + 1, trial=r + 1, file=f"trials/{name}.npz", frames=int(arrays["time_s"].size)))
+    try:
+        for s, r in jobs:
+            interrupts.checkpoint()
+            arrays = render_trial(config, render, subjects[s], r, deck[s, r], seed)
+            arrays = {k: v for k, v in arrays.items() if k not in NOT_STORED}
+            interrupts.checkpoint()
+            name = trial_name(s, r)
+            with open(staging / f"{name}.npz", "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+            files.append(dict(name=name, subject=s + 1, trial=r + 1, file=f"trials/{name}.npz",
+                              frames=int(arrays["time_s"].size)))
+            if bar is not None:
+                bar.update(1)
+    finally:
         if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
+            bar.close()
     manifest = dict(
         schema=SCHEMA, schema_version=SCHEMA_VERSION, generator=f"humar-jax {__version__}", seed=int(seed),
         rate_hz=float(config.rate_hz), internal_rate_hz=float(config.rate_hz) * internal_factor(config.rate_hz),
@@ -134,15 +179,8 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
         marker_names=list(MARKER_NAMES), joint_names=list(JOINT_NAMES), dof_names=list(DOF_NAMES),
         root_names=list(ROOT_NAMES), files=files,
     )  # fmt: skip
-    path = out_dir / "manifest.json"
-    tmp = path.with_name("manifest.json.part")
-    tmp.write_text(json.dumps(manifest, indent=1))
-    os.replace(tmp, path)
-    keep = {f["file"] for f in files}  # trials of a replaced, larger dataset (only reached with --overwrite)
-    for old in (out_dir / "trials").glob("s*_t*.npz"):
-        if f"trials/{old.name}" not in keep:
-            old.unlink()
-    return path
+    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    return manifest
 
 
 def load_npz(path: Path, remedy: str) -> dict[str, np.ndarray]:

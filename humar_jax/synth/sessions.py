@@ -23,6 +23,10 @@ from humar_jax.synth import actions as A
 from humar_jax.errors import ConfigError
 
 
+#: Bounds of a dataset's size (the paper: 11 subjects x 10 trials x 180 s at 10 Hz = 198,000 frames).
+MAX_SUBJECTS, MAX_TRIALS, MAX_DURATION_S, MAX_TOTAL_FRAMES = 1000, 1000, 3600.0, 20_000_000
+
+
 @dataclass(frozen=True)
 class SessionConfig:
     """Protocol of one dataset. Times in seconds."""
@@ -40,12 +44,17 @@ class SessionConfig:
     chair_height_m: tuple[float, float] = (0.42, 0.48)
 
     def validate(self) -> None:
-        if int(self.num_subjects) < 1:
-            raise ConfigError(f"--subjects must be >= 1 (got {self.num_subjects})")
-        if int(self.trials_per_subject) < 1:
-            raise ConfigError(f"--trials must be >= 1 (got {self.trials_per_subject})")
-        if not (1.0 <= float(self.rate_hz) <= 120.0):
-            raise ConfigError(f"--rate-hz must be in [1, 120] Hz; the paper uses 10-60 (got {self.rate_hz})")
+        from humar_jax.validate import check_count, check_range
+
+        check_count("--subjects", self.num_subjects, 1, MAX_SUBJECTS, "the paper has 11")
+        check_count("--trials", self.trials_per_subject, 1, MAX_TRIALS, "the paper has 10 per subject")
+        check_range("--rate-hz", self.rate_hz, 1.0, 120.0, "the paper uses 10-60 Hz")
+        check_range("--duration-s", self.trial_duration_s, 0.0, MAX_DURATION_S, "the paper's trials last 180 s")
+        frames = self.num_subjects * self.trials_per_subject * self.trial_duration_s * self.rate_hz
+        if frames > MAX_TOTAL_FRAMES:
+            raise ConfigError(f"--subjects x --trials x --duration-s x --rate-hz asks for {frames:.3g} frames, more "
+                              f"than the {MAX_TOTAL_FRAMES:.0e} allowed (the paper's dataset has 1.98e+05); "
+                              "generate fewer or shorter trials")
         lo, hi = self.cue_interval_s
         if not 0.5 <= lo <= hi:
             raise ConfigError(f"cue interval must satisfy 0.5 <= min <= max s (got {self.cue_interval_s})")

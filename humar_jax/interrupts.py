@@ -1,0 +1,75 @@
+"""Ctrl-C that always stops a command, and never lands in the middle of a commit.
+
+JAX registers a garbage-collection callback (``_xla_gc_callback``); a ``KeyboardInterrupt`` raised
+while Python runs it is printed as "Exception ignored in ..." and lost, so a busy loop that
+allocates (``humar synth``) ignored Ctrl-C most of the time. :func:`handle_sigint` installs a
+handler that *records* the interrupt before raising it: when the raise is swallowed, the record
+stays, and :func:`checkpoint` (called between units of work) raises it again.
+
+:func:`deferred` holds an interrupt back while outputs are renamed into place (all or none), and
+:func:`done` marks a command's outputs complete: a Ctrl-C after that no longer turns a finished
+command into exit 130.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+
+class _State:
+    interrupted = False
+    deferred = 0
+    done = False
+
+
+_state = _State()
+
+
+def _on_sigint(signum, frame) -> None:
+    _state.interrupted = True
+    if _state.deferred == 0 and not _state.done:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def handle_sigint():
+    """Install the recording SIGINT handler for the duration of one command (main thread only)."""
+    _state.interrupted, _state.deferred, _state.done = False, 0, False
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def interrupted() -> bool:
+    """Whether Ctrl-C was pressed during the current command (even if its exception was lost)."""
+    return _state.interrupted
+
+
+def checkpoint() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed (call between units of work)."""
+    if _state.interrupted and _state.deferred == 0 and not _state.done:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def deferred():
+    """Hold Ctrl-C back inside the block (a commit: renames that must happen all or none); an
+    interrupt received meanwhile is raised when the block ends."""
+    _state.deferred += 1
+    try:
+        yield
+    finally:
+        _state.deferred -= 1
+    checkpoint()
+
+
+def done() -> None:
+    """The command's outputs are complete: a later Ctrl-C is recorded but no longer raised."""
+    _state.done = True

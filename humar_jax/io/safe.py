@@ -1,0 +1,172 @@
+"""Files read and written without losing anything: the path half of the one validation layer
+(:mod:`humar_jax.validate` holds the numbers).
+
+* :func:`check_input_file` tells a missing file from a folder given where a file is expected.
+* :func:`check_outputs` runs *before* any computation: every output differs from every input and
+  from the other outputs (paths resolved, links followed), is not a folder, and its folder can be
+  written; so a command never computes for minutes and then fails on the write, nor replaces its
+  own input.
+* :func:`atomic_write` / :func:`staged` write to a temporary file in the target's folder, flush it
+  to disk and rename it over the target: a failure (full disk, Ctrl-C) leaves the old file as it
+  was and no temporary behind. :func:`staged` writes *all* outputs of a command before renaming
+  any, so a second output failing never leaves the first one half-updated.
+
+Every ``OSError`` becomes :class:`~humar_jax.errors.OutputFileError` naming the path and the cause.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterator, Mapping
+
+from humar_jax import interrupts
+from humar_jax.errors import InputFileError, OutputFileError
+
+_ADVICE = {
+    errno.ENOSPC: "the disk is full; free some space or write elsewhere",
+    errno.EDQUOT: "the disk quota is exceeded; free some space or write elsewhere",
+    errno.EACCES: "permission denied; choose a folder you can write to",
+    errno.EPERM: "permission denied; choose a folder you can write to",
+    errno.EROFS: "the file system is read-only; choose another folder",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.EISDIR: "it is a folder; give a file name",
+    errno.ENAMETOOLONG: "the file name is too long",
+}
+
+
+def write_error(path, exc: OSError) -> OutputFileError:
+    """A user-facing error for a failed write of ``path``."""
+    why = _ADVICE.get(exc.errno) or (exc.strerror or str(exc))
+    return OutputFileError(f"cannot write {path}: {why}")
+
+
+def check_input_file(path, what: str = "file") -> Path:
+    """``path`` as a :class:`Path` if it is a readable file; else a clear :class:`InputFileError`."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputFileError(f"{what} {p} is a folder, not a file; give the path of the file itself")
+    if not p.exists():
+        hint = " (a broken link)" if p.is_symlink() else ""
+        raise InputFileError(f"{what} not found: {p}{hint}")
+    if not os.access(p, os.R_OK):
+        raise InputFileError(f"cannot read {what} {p}: permission denied")
+    return p
+
+
+def _key(path) -> str:
+    return os.path.normcase(os.path.realpath(os.path.expanduser(str(path))))
+
+
+def _writable_folder(path: Path) -> None:
+    """Refuse an output whose folder cannot be created or written (probed with a temporary file)."""
+    if path.is_dir():
+        raise OutputFileError(f"cannot write {path}: it is a folder; give a file name")
+    folder = path.parent
+    while not folder.exists():  # the writer creates missing folders; probe the nearest existing one
+        if folder == folder.parent:
+            break
+        folder = folder.parent
+    if not folder.is_dir():
+        raise OutputFileError(f"cannot write {path}: {folder} is a file, not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".humar-write-test-"):
+            pass
+    except OSError as exc:
+        raise write_error(path, exc) from None
+
+
+def check_outputs(inputs: Mapping[str, object], outputs: Mapping[str, object]) -> None:
+    """Refuse, before any work, outputs that would replace an input, collide, or cannot be written.
+
+    Args:
+        inputs: option -> path (or list of paths, or ``None``) of everything the command reads.
+        outputs: option -> path (or ``None``) of everything it writes.
+    """
+    seen: dict[str, str] = {}
+    for option, value in inputs.items():
+        for p in value if isinstance(value, (list, tuple)) else [value]:
+            if p is not None:
+                seen[_key(p)] = f"the input {option} {p}"
+    for option, p in outputs.items():
+        if p is None:
+            continue
+        k = _key(p)
+        if k in seen:
+            raise OutputFileError(f"{option} {p} is also {seen[k]}; writing it would destroy that input: choose "
+                                  "another output path")
+        seen[k] = f"the output {option}"
+        _writable_folder(Path(p))
+
+
+def _temp_for(path: Path) -> Path:
+    """A new, empty temporary file next to ``path`` (same suffix, so format-by-extension writers work)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    except OSError as exc:
+        raise write_error(path, exc) from None
+    os.close(fd)
+    return Path(tmp)
+
+
+def _finish(tmp: Path, path: Path) -> None:
+    """fsync ``tmp``, give it the target's (or the default) permissions and rename it over ``path``."""
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    try:
+        mode = path.stat().st_mode & 0o777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    os.chmod(tmp, mode)
+    os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def staged(*paths) -> Iterator[list[Path]]:
+    """Temporary paths for ``paths`` (``None`` entries stay ``None``); when the block succeeds all are
+    renamed into place together (Ctrl-C deferred meanwhile); on any error none is, and the temporaries
+    are removed. ``OSError`` inside the block becomes :class:`OutputFileError`."""
+    targets = [None if p is None else Path(p) for p in paths]
+    temps: list[Path | None] = []
+    try:
+        for t in targets:
+            temps.append(None if t is None else _temp_for(t))
+        current = None
+        try:
+            yield temps
+            with interrupts.deferred():
+                for current, tmp in zip(targets, temps):
+                    if tmp is not None:
+                        _finish(tmp, current)
+        except OSError as exc:
+            if current is None:  # failed while writing: name the target of the temporary it names
+                by_temp = {str(tmp): t for tmp, t in zip(temps, targets) if tmp is not None}
+                current = by_temp.get(str(exc.filename), next(t for t in targets if t is not None))
+            raise write_error(current, exc) from None
+    finally:
+        for tmp in temps:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def atomic_write(path, mode: str = "w", newline: str | None = None):
+    """``with atomic_write(path) as fh: fh.write(...)``: the file appears complete or not at all."""
+    with staged(path) as (tmp,):
+        kwargs = {} if "b" in mode else {"newline": newline, "encoding": "utf-8"}
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically; returns the path."""
+    with atomic_write(path) as fh:
+        fh.write(text)
+    return Path(path)
