@@ -27,7 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from humar_jax.errors import ConfigError, MissingWeightsError
+from humar_jax.errors import MissingWeightsError
+
+
+#: Longest demo trial, seconds (the demo is one synthetic trial; longer ones belong to `humar synth`).
+MAX_DURATION_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -49,12 +53,11 @@ class DemoConfig:
     static_s: float = 1.0
 
     def validate(self) -> None:
-        if self.duration_s < 12.0:
-            raise ConfigError(f"--duration-s must be >= 12 s to hold a cued action (got {self.duration_s})")
-        if not 10.0 <= self.rate_hz <= 60.0:
-            raise ConfigError(f"--rate-hz must be in [10, 60] (got {self.rate_hz})")
-        if not 0.2 <= self.static_s <= 2.0:
-            raise ConfigError(f"--static-s must be in [0.2, 2] s (got {self.static_s})")
+        from humar_jax.validate import check_range
+
+        check_range("--duration-s", self.duration_s, 12.0, MAX_DURATION_S, "12 s holds one cued action")
+        check_range("--rate-hz", self.rate_hz, 10.0, 60.0)
+        check_range("--static-s", self.static_s, 0.2, 2.0)
 
 
 def default_config() -> DemoConfig:
@@ -118,8 +121,11 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     from humar_jax.ik.run import run_ik
     from humar_jax.skeletons import HALPE26
 
+    from humar_jax.io.safe import check_outputs, write_text
+
     config.validate()
     out = Path(out_dir)
+    check_outputs({}, {"--out": out / "demo_metrics.json"})  # a writable folder, before the minutes of work
     out.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}
 
@@ -190,7 +196,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
         "ik_on_true_markers_joint_angle_rmse_deg_mean": float(np.nanmean(rmse_ref_deg)),
         "timings_s": timings,
     }
-    (out / "demo_metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_text(out / "demo_metrics.json", json.dumps(metrics, indent=2))
     _plot(out / "demo.png", trial, kp3d, tri_err, aug_err, ik, q_gt, rig)
     _print(metrics, out)
     return metrics

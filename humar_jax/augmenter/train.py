@@ -29,11 +29,18 @@ from flax import serialization
 
 from humar_jax.augmenter import net as A
 from humar_jax.conventions import yup_from_world
-from humar_jax.validate import check_subject
+from humar_jax import interrupts
+from humar_jax.io.safe import atomic_write, write_text
+from humar_jax.validate import check_count, check_range, check_subject
 from humar_jax.io.trc import read_trc_world
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
 from humar_jax.precision import full_f32
+
+
+#: Accepted ranges of the integer hyper-parameters (a typo must not ask for days or all the memory).
+TRAIN_LIMITS = {"num_layers": (1, 16), "hidden": (1, 4096), "window": (2, 1000), "batch_size": (1, 4096),
+                "epochs": (1, 10_000), "steps_per_epoch": (1, 100_000)}
 
 
 @dataclass(frozen=True)
@@ -51,13 +58,9 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("num_layers", "hidden", "batch_size", "epochs", "steps_per_epoch"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"training {name} must be at least 1, got {getattr(self, name)}")
-        if self.window < 2:
-            raise ConfigError(f"the training window must be at least 2 frames, got {self.window}")
-        if not self.learning_rate > 0:
-            raise ConfigError(f"the learning rate must be positive, got {self.learning_rate}")
+        for name, (lo, hi) in TRAIN_LIMITS.items():
+            check_count(f"training {name}", getattr(self, name), lo, hi)
+        check_range("the learning rate", self.learning_rate, 1e-9, 1.0)
         if not 0.0 <= self.val_fraction < 1.0:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
 
@@ -105,8 +108,8 @@ def pairs_from_trc(keypoint_trcs, marker_trcs, height_m, mass_kg, marker_names=N
     kps, mks = [], []
     names = None if marker_names is None else tuple(marker_names)
     for kp_path, mk_path in zip(keypoint_trcs, marker_trcs, strict=True):
-        ktrc, kp, _ = read_trc_world(kp_path, up)
-        mtrc, mk, _ = read_trc_world(mk_path, up)
+        ktrc, kp, _ = read_trc_world(kp_path, up, verify_up=True)
+        mtrc, mk, _ = read_trc_world(mk_path, up, verify_up=True)
         if names is None:
             names = tuple(n for n in mtrc.names if n not in set(HALPE26.names) | {"midHip", "CHip"})
         missing = [n for n in names if n not in mtrc.names]
@@ -271,6 +274,7 @@ def train(
         for _ in range(config.steps_per_epoch):
             params, opt_state, loss = _train_step(net, params, opt_state, *batch())
             losses.append(float(loss))
+            interrupts.checkpoint()
         tl, vl = float(np.mean(losses)), validate(params)
         history["train_loss"].append(tl)
         history["val_loss"].append(vl)
@@ -302,9 +306,9 @@ def _make_part(params, mean, std, name, feature_names, marker_names, config) -> 
 def save_checkpoint(stem: str | Path, part: A.AugmenterPart, history: dict | None = None) -> Path:
     """Write ``stem.msgpack`` (params, mean, std) and ``stem.json`` (names, architecture, history)."""
     stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     state = {"params": jax.tree.map(np.asarray, part.params), "mean": np.asarray(part.mean), "std": np.asarray(part.std)}
-    stem.with_suffix(".msgpack").write_bytes(serialization.to_bytes(state))
+    with atomic_write(stem.with_suffix(".msgpack"), "wb") as fh:
+        fh.write(serialization.to_bytes(state))
     meta = {
         "name": part.name,
         "feature_names": list(part.feature_names),
@@ -313,7 +317,7 @@ def save_checkpoint(stem: str | Path, part: A.AugmenterPart, history: dict | Non
         "hidden": part.hidden,
         "history": history or {},
     }
-    stem.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
+    write_text(stem.with_suffix(".json"), json.dumps(meta, indent=1) + "\n")
     return stem.with_suffix(".msgpack")
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -69,6 +70,10 @@ def run_train(args: argparse.Namespace) -> int:
         "learning_rate": args.lr, "val_fraction": args.val_fraction, "seed": args.seed,
     }  # fmt: skip
     config = dataclasses.replace(T.default_config(), **{k: v for k, v in overrides.items() if v is not None})
+    from humar_jax.io.safe import check_outputs
+
+    check_outputs({"--keypoints": args.keypoints, "--markers": args.markers},
+                  {"--out": Path(args.out) / "best.msgpack"})
     pairs = T.pairs_from_trc(args.keypoints, args.markers, args.height, args.mass, responses, args.up)
     _, history = T.train(pairs, features, config, checkpoint_dir=args.out, name="custom")
     scored = [(v, r) for v, r in zip(history["val_loss"], history["val_rmse_mm"]) if v == v]  # drop NaN

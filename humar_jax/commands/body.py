@@ -32,9 +32,18 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=lambda args: (parser.print_help(), 0)[1])
 
 
+#: ``--q`` bounds of the root: translations (m) and rotations (deg).
+ROOT_RANGE_M, ROOT_RANGE_DEG = (-10.0, 10.0), (-180.0, 180.0)
+
+
 def parse_pose(text: str) -> dict[str, float]:
-    """``"knee_flexion_r=40, pelvis_ty=0.9"`` -> ``{"knee_flexion_r": 40.0, "pelvis_ty": 0.9}``."""
+    """``"knee_flexion_r=40, pelvis_ty=0.9"`` -> ``{"knee_flexion_r": 40.0, "pelvis_ty": 0.9}``.
+
+    Joint values must lie within the physiological limits of :mod:`humar_jax.body.limits`, root
+    rotations within +-180 deg and root translations within +-10 m."""
     from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
+    from humar_jax.body.limits import default_limits_deg, limit_source
+    from humar_jax.validate import check_range
 
     out: dict[str, float] = {}
     for item in filter(None, (s.strip() for s in text.split(","))):
@@ -44,9 +53,16 @@ def parse_pose(text: str) -> dict[str, float]:
         if name not in DOF_NAMES and name not in ROOT_NAMES:
             raise HumarError(f"--q: unknown coordinate {name!r}; choose from {', '.join(ROOT_NAMES + DOF_NAMES)}")
         try:
-            out[name] = float(val)
+            value = float(val)
         except ValueError:
             raise HumarError(f"--q: {name}={val!r} is not a number") from None
+        if name in DOF_NAMES:
+            lo, hi = default_limits_deg()[DOF_NAMES.index(name)]
+            hint = f"degrees, within the joint's range of motion ({limit_source(name).split(' (')[0]})"
+        else:
+            (lo, hi), unit = ((ROOT_RANGE_M, "metres") if ROOT_NAMES.index(name) < 3 else (ROOT_RANGE_DEG, "degrees"))
+            hint = unit
+        out[name] = check_range(f"--q {name}", value, lo, hi, hint)
     return out
 
 
@@ -67,9 +83,14 @@ def run_plot(args) -> int:
     from humar_jax.body.model import default_model
     from humar_jax.body.plot import VIEWS, plot_fk
 
+    from humar_jax.io.safe import check_outputs, staged
+    from humar_jax.validate import check_subject
+
     if args.view not in VIEWS:
         raise HumarError(f"--view {args.view!r}: choose one of {', '.join(VIEWS)}")
+    check_subject(args.height, args.mass)
     pose = parse_pose(args.q)
+    check_outputs({"--static": args.static}, {"--out": args.out})
     observed = None
     if args.static:
         from humar_jax.body.calibration import calibrate_static
@@ -97,6 +118,7 @@ def run_plot(args) -> int:
             root[i] = v if i < 3 else np.deg2rad(v)
     res = forward_kinematics_jit(model, jnp.asarray(root, jnp.float32), jnp.asarray(q, jnp.float32))
     title = what + (f"\n{args.q}" if args.q else "")
-    out = plot_fk(res, args.out, view=args.view, title=title, observed_markers_m=observed, show_labels=args.labels)
-    print(f"wrote {out}")
+    with staged(args.out) as (tmp,):
+        plot_fk(res, tmp, view=args.view, title=title, observed_markers_m=observed, show_labels=args.labels)
+    print(f"wrote {args.out}")
     return 0

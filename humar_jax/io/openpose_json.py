@@ -25,6 +25,8 @@ import numpy as np
 from humar_jax.errors import InputFileError
 
 _NUMBER = re.compile(r"(\d+)")
+#: Most frames (first to last frame number, gaps filled) read at once: 1e6 is 4.6 h at 60 Hz.
+MAX_FRAMES = 1_000_000
 _FIX = "re-export it from the 2D pose estimation, or delete it (a frame without a file is missing for that camera only)"
 
 
@@ -174,6 +176,13 @@ def read_cameras(folders, person: int = 0, num_keypoints: int | None = None, _si
         if num_keypoints is None:
             raise InputFileError(f"no file in {', '.join(map(str, folders))} contains person {person}")
     all_numbers = sorted(set().union(*({n for n, _ in files} for files in listed)))
+    span = all_numbers[-1] - all_numbers[0] + 1
+    if span > MAX_FRAMES:  # frames are filled in contiguously: refuse before allocating them
+        where = next(p for files in listed for n, p in files if n == all_numbers[-1])
+        raise InputFileError(
+            f"the pose files span frame numbers {all_numbers[0]} to {all_numbers[-1]} ({span:.3g} frames, more than "
+            f"the {MAX_FRAMES:.0e} read at once; e.g. {where.name}); a file name with a stray number? Rename it, "
+            "or split the recording")
     numbers = np.arange(all_numbers[0], all_numbers[-1] + 1)
     index = {int(n): i for i, n in enumerate(numbers)}
     kp = np.full((len(numbers), len(folders), num_keypoints, 3), np.nan)
