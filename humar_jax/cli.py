@@ -90,7 +90,10 @@ def console() -> None:
     """Entry point of the ``humar`` console script: :func:`main`, then exit with its status.
 
     After a closed pipe (``humar ... | head``) stdout is pointed at /dev/null so that the
-    interpreter's final flush does not print a second BrokenPipeError.
+    interpreter's final flush does not print a second BrokenPipeError. After Ctrl-C the process
+    leaves at once (``os._exit``): XLA's threads may still be running the interrupted computation,
+    and tearing the interpreter down under them crashed it (SIGSEGV instead of 130) in 5 of 6 tries;
+    the temporaries were already removed by the writers' cleanup.
     """
     code = main()
     try:
@@ -98,6 +101,9 @@ def console() -> None:
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
+    if code == 130:
+        sys.stderr.flush()
+        os._exit(code)
     sys.exit(code)
 
 

@@ -6,7 +6,9 @@
   XLA of jaxlib 0.11 no longer knows the flag and aborts the process on it (seen on the GPU
   machine), so it is set only for older jaxlibs.
 * Tests that read ``../shared/data`` take the ``shared_data`` fixture and skip, with a reason,
-  when it is absent.
+  when it is absent. That folder is read-only for the suite: :func:`_shared_data_untouched` fails
+  the run if any file appears or changes there (OpenSim, for one, writes ``opensim.log`` into the
+  folder of a model it loads unless its file sink is removed: use :func:`importorskip_opensim`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,39 @@ def shared_data() -> Path:
     if not root.is_dir():
         pytest.skip(f"real data not found at {root} (set HUMAR_SHARED_DATA to its location)")
     return root
+
+
+def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
+    out = {}
+    for folder, _, files in os.walk(root):
+        for name in files:
+            p = os.path.join(folder, name)
+            try:
+                st = os.stat(p)
+            except OSError:
+                continue
+            out[p] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_data_untouched():
+    """Fail the session if a test wrote into the shared real data (new or modified files)."""
+    root = shared_data_dir()
+    before = _snapshot(root) if root.is_dir() else {}
+    yield
+    after = _snapshot(root) if root.is_dir() else {}
+    changed = sorted(p for p, v in after.items() if before.get(p) != v)
+    if changed:
+        pytest.fail(f"tests wrote into the read-only shared data {root}: {', '.join(changed[:5])}", pytrace=False)
+
+
+def importorskip_opensim():
+    """``opensim``, with its log file switched off (it would land next to the model or data file
+    being read, i.e. in ``../shared/data``); skips the test when OpenSim is not installed."""
+    osim = pytest.importorskip("opensim")
+    osim.Logger.removeFileSink()
+    return osim
 
 
 def require(path: Path) -> Path:

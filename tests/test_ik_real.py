@@ -12,7 +12,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import require
+from conftest import importorskip_opensim, require
 
 from humar_jax.body import topology as topo
 from humar_jax.conventions import C_WORLD_YUP
@@ -45,7 +45,7 @@ def correlations(run, mot_path) -> dict[str, float]:
 
 
 def test_root_convention_matches_opensim(shared_data):
-    osim = pytest.importorskip("opensim")
+    osim = importorskip_opensim()
     model_path = require(shared_data / WALK)
     m = osim.Model(str(model_path))
     state = m.initSystem()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import require
+from conftest import importorskip_opensim, require
 
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
 from humar_jax.io.mot import MOT_COLUMNS, mot_column, read_humar_mot, read_mot, write_mot
@@ -37,7 +37,7 @@ def test_write_read_round_trip(tmp_path):
 
 
 def test_opensim_reads_our_file(tmp_path):
-    osim = pytest.importorskip("opensim")
+    osim = importorskip_opensim()
     t, root, q = _random_motion(5, seed=1)
     path = write_mot(tmp_path / "b.mot", t, root, q)
     table = osim.TimeSeriesTable(str(path))
@@ -57,7 +57,7 @@ def test_reads_opensim_files(shared_data):
     assert columns[:7] == ("time", "pelvis_tilt", "pelvis_list", "pelvis_rotation",
                            "pelvis_tx", "pelvis_ty", "pelvis_tz")
     # independent reference: the same file through OpenSim's own parser
-    osim = pytest.importorskip("opensim")
+    osim = importorskip_opensim()
     table = osim.TimeSeriesTable(str(walk))
     np.testing.assert_allclose(mot_column(columns, data, "knee_angle_r"),
                                table.getDependentColumn("knee_angle_r").to_numpy(), atol=1e-9)

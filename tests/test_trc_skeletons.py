@@ -9,7 +9,7 @@ from humar_jax import skeletons
 from humar_jax.io import trc
 from humar_jax.errors import InputFileError
 
-from conftest import require
+from conftest import importorskip_opensim, require
 
 P2S_TRC = "pose2sim_demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100.trc"
 
@@ -85,7 +85,7 @@ def test_keypoint_sets():
 
 def _opensim_table(path):
     """``(times, labels, xyz (frames, M, 3), metadata)`` as OpenSim's TRCFileAdapter reads ``path``."""
-    opensim = pytest.importorskip("opensim")
+    opensim = importorskip_opensim()
     t = opensim.TimeSeriesTableVec3(str(path))
     xyz = np.array([[[t.getRowAtIndex(r)[c].get(i) for i in range(3)] for c in range(t.getNumColumns())]
                     for r in range(t.getNumRows())])
@@ -97,7 +97,7 @@ def test_write_trc_is_read_by_opensim_with_missing_markers(tmp_path):
     """Missing markers anywhere in a row, also the last one (OpenSim 4 rejects a row ending in empty
     cells), Y-up and mm: OpenSim's TimeSeriesTableVec3, MarkersReference (its IK tool's input) and
     MarkerData read exactly what was meant."""
-    opensim = pytest.importorskip("opensim")
+    opensim = importorskip_opensim()
     rng = np.random.default_rng(4)
     names = ["Head", "RAnkle", "LAnkle"]
     p = rng.normal(size=(6, 3, 3))

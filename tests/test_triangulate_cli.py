@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import require
+from conftest import importorskip_opensim, require
 from humar_jax import skeletons
 from humar_jax.camera import model as cameras
 from humar_jax.camera.io import write_calibration_toml
@@ -58,7 +58,7 @@ def test_reproduces_pose2sim_unfiltered_trc(shared_data, tmp_path, capsys):
     assert err_mm.max() < 0.05  # in practice the same numbers (float32 rounding)
     csv = read_keypoints_csv(tmp_path / "b.csv")  # the per-frame result before interpolation
     assert 0.99 < csv.valid.mean() < 1.0
-    opensim = pytest.importorskip("opensim")  # OpenSim's own reader takes our file as it takes Pose2Sim's
+    opensim = importorskip_opensim()  # OpenSim's own reader takes our file as it takes Pose2Sim's
     ours, theirs = opensim.TimeSeriesTableVec3(str(out)), opensim.TimeSeriesTableVec3(str(ref_path))
     assert tuple(ours.getColumnLabels()) == tuple(theirs.getColumnLabels())
     np.testing.assert_allclose(list(ours.getIndependentColumn()), list(theirs.getIndependentColumn()), rtol=1e-12)
@@ -203,7 +203,8 @@ def test_set_up_mistakes_are_warned(session, tmp_path, capsys):
     assert rc == 0, cap.err  # folders out of calibration order: written, but the user is told
     assert "could be triangulated" in cap.err and "follow the calibration order: cam_01, cam_02, cam_03" in cap.err
     rc, cap = _run(capsys, session["calib"], folders, tmp_path / "t.trc", "--likelihood-threshold", "0.95")
-    assert rc == 0 and "warning: no point could be triangulated: check --likelihood-threshold (0.95)" in cap.err
+    assert rc == 2 and "error: no point could be triangulated: check --likelihood-threshold (0.95)" in cap.err
+    assert not (tmp_path / "t.trc").exists()  # no all-NaN file
     rc, cap = _run(capsys, session["calib"], folders, tmp_path / "ok.trc")
     assert rc == 0 and "warning" not in cap.err
 
@@ -239,7 +240,7 @@ def test_bad_input_exit_2_with_clear_message(session, tmp_path, capsys, case):
     elif case == "unknown_skeleton":
         extra, expect = ["--skeleton", "body25"], "unknown skeleton 'body25'; choose one of"
     elif case == "negative_person":
-        extra, expect = ["--person", "-1"], "(--person) must be >= 0"
+        extra, expect = ["--person", "-1"], "--person must be a whole number in [0, 10000]"
     elif case == "missing_folder":
         folders[2], expect = tmp_path / "nope_json", "pose folder not found"
     elif case == "malformed_json":

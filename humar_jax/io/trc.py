@@ -125,11 +125,12 @@ def read_trc(path: str | Path) -> Trc:
             values = [_parse_float(c) for c in cells]
         except ValueError:
             raise InputFileError(f"{path}:{lineno}: non-numeric value in a data row") from None
+        if lineno - 1 == last and not text.endswith(("\n", "\r")):
+            # every writer ends a row with a new line: without one the last row (or its last number) was cut
+            raise InputFileError(f"{path}:{lineno}: the last row holds {len(values)} of {width} values and the file "
+                                 "does not end with a new line, so it is cut (an interrupted write?); export it again, "
+                                 "or delete that row (or end it with a new line if it really is complete)")
         if len(values) < width:
-            if lineno - 1 == last and not text.endswith(("\n", "\r")):
-                raise InputFileError(f"{path}:{lineno}: the last row holds {len(values)} of {width} values and the "
-                                     "file does not end with a new line: it is truncated (an interrupted write?); "
-                                     "export it again or delete that row")
             # OpenSim may drop trailing empty cells of missing markers: pad them as NaN.
             values += [math.nan] * (width - len(values))
         rows.append(values[:width])
