@@ -27,5 +27,6 @@ class ConfigError(HumarError):
     """An impossible option or combination of options."""
 
 
-class OutputFileError(HumarError):
-    """An output cannot be written (unwritable or missing folder, full disk) or would replace an input."""
+class OutputFileError(InputFileError):
+    """An output cannot be written (unwritable folder, full disk) or would replace an input. A subclass
+    of :class:`InputFileError`, which write failures raised before it existed."""

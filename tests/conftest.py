@@ -63,7 +63,10 @@ def _shared_data_untouched():
     before = _snapshot(root) if root.is_dir() else {}
     yield
     after = _snapshot(root) if root.is_dir() else {}
-    changed = sorted(p for p, v in after.items() if before.get(p) != v)
+    # An opensim.log that was already there is appended to by other checkouts' (older) test runs on
+    # this machine; ours cannot write it (importorskip_opensim; test_bad_input checks that).
+    changed = sorted(p for p, v in after.items() if before.get(p) != v
+                     and not (p in before and os.path.basename(p) == "opensim.log"))
     if changed:
         pytest.fail(f"tests wrote into the read-only shared data {root}: {', '.join(changed[:5])}", pytrace=False)
 

@@ -337,6 +337,22 @@ def test_triangulation_nothing_passes_writes_nothing(tmp_path, capsys):
     assert not (tmp_path / "o.trc").exists() and not (tmp_path / "o.csv").exists()
 
 
+def test_opensim_writes_no_log_next_to_the_model_it_loads(tmp_path, shared_data):
+    """OpenSim changes into a model's folder while loading it and writes ``opensim.log`` there: the
+    suite wrote into ``../shared/data``. ``importorskip_opensim`` switches the log file off."""
+    import shutil
+
+    from conftest import importorskip_opensim, require
+
+    osim = importorskip_opensim()
+    model = tmp_path / "model" / "m.osim"
+    model.parent.mkdir()
+    shutil.copy(require(shared_data / "opencap_walk" / "LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim"),
+                model)
+    osim.Model(str(model))
+    assert sorted(p.name for p in model.parent.iterdir()) == ["m.osim"]
+
+
 # ------------------------------------------------------------------------------------------------
 # synth: a folder without a manifest; Ctrl-C
 # ------------------------------------------------------------------------------------------------

@@ -107,6 +107,8 @@ def _temp_for(path: Path) -> Path:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    except FileExistsError:  # mkdir met a file where a folder should be
+        raise OutputFileError(f"cannot write {path}: a part of its folder path is a file, not a folder") from None
     except OSError as exc:
         raise write_error(path, exc) from None
     os.close(fd)
