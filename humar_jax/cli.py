@@ -32,8 +32,16 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's error format: one ``error:`` line naming the command, exit status 2
+    (argparse's own format is a usage block, then ``PROG: error: ...``). Sub-parsers inherit it."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="humar",
         description="humar-jax: real-time, biomechanically consistent human action recognition.",
     )

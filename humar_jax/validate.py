@@ -98,3 +98,14 @@ def check_finite_array(name: str, values, limit: float = np.inf) -> np.ndarray:
         raise ConfigError(f"{name} holds {a[idx]!r} at index {idx}: every value must be finite"
                          + (f" and within +-{limit:g}" if np.isfinite(limit) else ""))
     return a
+
+
+#: Seeds NumPy's generators accept: non-negative integers (64-bit here, so they print and store).
+SEED_RANGE = (0, 2**63 - 1)
+
+
+def check_seed(name: str, value) -> int:
+    """A random seed: a whole number in :data:`SEED_RANGE`."""
+    if not isinstance(value, (int, np.integer)) or not SEED_RANGE[0] <= value <= SEED_RANGE[1]:
+        raise ConfigError(f"{name} must be a whole number in [0, 2**63 - 1], got {value!r}")
+    return int(value)

@@ -176,11 +176,13 @@ def validate_rig(rig: CameraRig, rotation_tol: float = ROTATION_TOLERANCE, sourc
             raise CalibrationError(f"camera {name!r}{where}: focal lengths must be positive pixels, got "
                                    f"fx={fx}, fy={fy}; check the intrinsic matrix (flipped axes?).")
         if not np.allclose(K[i, 2], [0, 0, 1]) or abs(K[i, 1, 0]) > 1e-9:
+            flat = np.array2string(K[i], separator=", ").replace("\n", "")
             raise CalibrationError(f"camera {name!r}{where}: the intrinsic matrix must be upper triangular "
-                                   f"with last row (0, 0, 1), got\n{K[i]}; is it transposed?")
+                                   f"with last row (0, 0, 1), got {flat}; is it transposed?")
     for name, (w, h) in zip(names, rig.size_wh):
-        if w <= 0 or h <= 0:
-            raise CalibrationError(f"camera {name!r}{where}: image size must be positive, got {w}x{h}.")
+        if not (0 < w < 1e6 and 0 < h < 1e6):
+            raise CalibrationError(f"camera {name!r}{where}: image size must be positive pixels (below 1e6), "
+                                   f"got {w}x{h}.")
     return rig
 
 

@@ -89,6 +89,12 @@ def run_plot(args) -> int:
     if args.view not in VIEWS:
         raise HumarError(f"--view {args.view!r}: choose one of {', '.join(VIEWS)}")
     check_subject(args.height, args.mass)
+    from matplotlib.figure import Figure
+
+    formats = Figure().canvas.get_supported_filetypes()
+    if Path(args.out).suffix.lower().lstrip(".") not in formats:
+        raise HumarError(f"--out {args.out}: the image format is told by the extension; use one of "
+                         f"{', '.join('.' + f for f in sorted(formats))}")
     pose = parse_pose(args.q)
     check_outputs({"--static": args.static}, {"--out": args.out})
     observed = None

@@ -59,7 +59,8 @@ def _check_args(args: argparse.Namespace) -> None:
     check_range("--likelihood-threshold", args.likelihood_threshold, 0.0, 1.0, "keypoint confidences are in [0, 1]")
     check_positive_or_inf("--reproj-threshold", args.reproj_threshold)
     check_positive_or_inf("--max-spread-m", args.max_spread_m)
-    check_outputs({"--calib": args.calib, "--pose": args.pose}, {"--out": args.out, "--csv": args.csv})
+    check_outputs({"--calib": args.calib, "--pose": args.pose}, {"--out": args.out, "--csv": args.csv},
+                  input_folders={"--pose": args.pose})
 
 
 def _triangulate_chunks(rig, uv, conf, config):

@@ -27,6 +27,8 @@ from humar_jax.errors import InputFileError
 _NUMBER = re.compile(r"(\d+)")
 #: Most frames (first to last frame number, gaps filled) read at once: 1e6 is 4.6 h at 60 Hz.
 MAX_FRAMES = 1_000_000
+#: A keypoint farther than this from the image origin (px) is a corrupt value, not a detection.
+MAX_PIXEL = 1e6
 _FIX = "re-export it from the 2D pose estimation, or delete it (a frame without a file is missing for that camera only)"
 
 
@@ -125,6 +127,12 @@ def read_frame(path: str | Path, person: int = 0, num_keypoints: int | None = No
             f"pose file {path}: person {person} has {arr.shape[0]} keypoints, expected {num_keypoints} "
             "(wrong --skeleton, or files of another detector mixed in?)")
     arr = arr.copy()
+    with np.errstate(invalid="ignore"):
+        huge = np.abs(arr[:, :2]) > MAX_PIXEL
+    if huge.any():
+        k = int(np.argwhere(huge)[0, 0])
+        raise InputFileError(f"pose file {path}: person {person} keypoint {k} is at ({arr[k, 0]:g}, {arr[k, 1]:g}) px, "
+                             f"beyond {MAX_PIXEL:g} px of any image; {_FIX}")
     arr[~np.isfinite(arr[:, 2]), 2] = 0.0
     undetected = (arr[:, 2] <= 0) | ~np.isfinite(arr[:, :2]).all(axis=1)
     arr[undetected, :2] = np.nan

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Iterator, Mapping
 
 from humar_jax import interrupts
-from humar_jax.errors import InputFileError, OutputFileError
+from humar_jax.errors import ConfigError, InputFileError, OutputFileError
 
 _ADVICE = {
     errno.ENOSPC: "the disk is full; free some space or write elsewhere",
@@ -79,18 +79,30 @@ def _writable_folder(path: Path) -> None:
         raise write_error(path, exc) from None
 
 
-def check_outputs(inputs: Mapping[str, object], outputs: Mapping[str, object]) -> None:
+def _paths(value) -> list:
+    return [p for p in (value if isinstance(value, (list, tuple)) else [value]) if p is not None]
+
+
+def check_outputs(inputs: Mapping[str, object], outputs: Mapping[str, object],
+                  input_folders: Mapping[str, object] | None = None) -> None:
     """Refuse, before any work, outputs that would replace an input, collide, or cannot be written.
 
     Args:
         inputs: option -> path (or list of paths, or ``None``) of everything the command reads.
         outputs: option -> path (or ``None``) of everything it writes.
+        input_folders: option -> folder(s) read file by file (e.g. one JSON per frame): an output
+            inside one would be read back as input next time; and one folder may not be given twice.
     """
     seen: dict[str, str] = {}
     for option, value in inputs.items():
-        for p in value if isinstance(value, (list, tuple)) else [value]:
-            if p is not None:
-                seen[_key(p)] = f"the input {option} {p}"
+        for p in _paths(value):
+            seen[_key(p)] = f"the input {option} {p}"
+    folders: dict[str, str] = {}
+    for option, value in (input_folders or {}).items():
+        for p in _paths(value):
+            if _key(p) in folders:
+                raise ConfigError(f"{option} {p} is given twice; give each camera's own folder once")
+            folders[_key(p)] = f"the input folder {option} {p}"
     for option, p in outputs.items():
         if p is None:
             continue
@@ -98,6 +110,9 @@ def check_outputs(inputs: Mapping[str, object], outputs: Mapping[str, object]) -
         if k in seen:
             raise OutputFileError(f"{option} {p} is also {seen[k]}; writing it would destroy that input: choose "
                                   "another output path")
+        if os.path.dirname(k) in folders:
+            raise OutputFileError(f"{option} {p} is inside {folders[os.path.dirname(k)]}; write it elsewhere, or it "
+                                  "would be read as input next time")
         seen[k] = f"the output {option}"
         _writable_folder(Path(p))
 

@@ -114,6 +114,10 @@ def read_trc(path: str | Path) -> Trc:
         raise InputFileError(
             f"{path}: header says {n_markers} markers but the name line holds {len(names)}"
         )
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputFileError(f"{path}: marker name {twice[0]!r} appears more than once on line 4; names must be "
+                             "unique (rename one of them)")
     rows = []
     width = 2 + 3 * n_markers
     last = max((i for i, line in enumerate(lines) if line.strip()), default=0)
@@ -160,6 +164,11 @@ def _check_values(path: Path, data: np.ndarray, names: tuple[str, ...], scale_m:
         r = int(np.argmax(bad_t))
         raise InputFileError(f"{path}: data row {r + 1} has a missing or non-finite Frame# / Time; every row "
                              "needs both")
+    back = np.diff(data[:, 1]) <= 0
+    if back.any():
+        r = int(np.argmax(back)) + 1
+        raise InputFileError(f"{path}: data row {r + 1} has Time {data[r, 1]:g} s, not after row {r}'s "
+                             f"{data[r - 1, 1]:g} s; the rows must be in increasing time (frames mixed or repeated?)")
     with np.errstate(invalid="ignore"):
         bad = np.abs(data[:, 2:]) * scale_m > MAX_ABS_M
     bad |= np.isinf(data[:, 2:])

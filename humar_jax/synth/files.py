@@ -35,6 +35,7 @@ from humar_jax.synth.render import RenderConfig, internal_factor, render_trial
 from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
+from humar_jax.validate import check_seed
 
 SCHEMA = "humar-s"
 SCHEMA_VERSION = 1
@@ -107,6 +108,7 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
     """Generate and write the whole dataset; returns the manifest path. Deterministic in ``seed``."""
     render = render or RenderConfig()
     config.validate()
+    check_seed("--seed", seed)
     if render.rig not in rigs.RIG_KINDS:
         raise ConfigError(f"unknown rig {render.rig!r}; choose one of {', '.join(rigs.RIG_KINDS)}")
     created = [p for p in (Path(out_dir) / "trials", Path(out_dir)) if not p.exists()]
