@@ -51,7 +51,10 @@ def _digest(paths) -> dict[str, str]:
 def refused(capsys, argv, inputs=(), outputs=(), expect="") -> str:
     """Run ``humar ARGV``; assert the refusal contract and return the error line."""
     before_in, before_out = _digest(inputs), _digest(outputs)
-    rc = main([str(a) for a in argv])
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as exc:  # argparse's own refusals (a malformed number) exit from parse_args
+        rc = exc.code
     err = capsys.readouterr().err
     assert rc == 2, err
     assert "Traceback" not in err
@@ -99,6 +102,8 @@ TRC_CASES = {
     "huge_cell": (lambda t: _cell(t, 4, 5, "1e30"), "data row 5 (frame 5), marker Neck X = 1e+30"),
     "inf_cell": (lambda t: _cell(t, 2, 2, "inf"), "marker Head X = inf"),
     "nan_time": (lambda t: _cell(t, 3, 1, "nan"), "data row 4 has a missing or non-finite Frame# / Time"),
+    "time_backwards": (lambda t: _cell(t, 3, 1, "-5"), "data row 4 has Time -5 s, not after row 3's 0.1 s"),
+    "duplicate_names": (lambda t: t.replace("Neck", "Head", 1), "marker name 'Head' appears more than once"),
 }
 
 
@@ -190,6 +195,10 @@ OPTION_CASES = {
                                     "--out", d / "o.toml"], "--square-mm must be a finite number"),
     "calib_corners": (lambda d: ["calibrate", "intrinsics", "--images", d, "--corners", 1, 7, "--square-mm", 60,
                                  "--out", d / "o.toml"], "--corners COLS must be a whole number in [2, 100]"),
+    "synth_seed": (lambda d: _synth(d / "ds", "--seed", -1), "--seed must be a whole number in [0, 2**63 - 1]"),
+    "demo_seed": (lambda d: ["demo", "--out", d / "demo", "--seed", -1], "--seed must be a whole number"),
+    "argparse_int": (lambda d: _synth(d / "ds", "--subjects", "1e9"), "humar synth: argument --subjects: invalid int"),
+    "body_format": (lambda d: ["body", "plot", "--out", d / "b.nope"], "the image format is told by the extension"),
     "train_epochs": (lambda d: ["augmenter", "train", "--keypoints", d / "in.trc", "--markers", d / "in.trc",
                                 "--height", 1.7, "--mass", 70, "--out", d / "ck", "--epochs", 10**9],
                      "training epochs must be a whole number in [1, 10000]"),
@@ -204,6 +213,24 @@ def test_out_of_range_options_are_refused_before_any_work(tmp_path, capsys, case
     outputs = [a for a in argv if isinstance(a, Path) and a.suffix in (".mot", ".trc", ".png", ".toml")
                and a.name != "in.trc" and a.name != "c.toml"] + [tmp_path / "ds", tmp_path / "demo", tmp_path / "ck"]
     refused(capsys, argv, [tmp_path / "in.trc"], outputs, expect)
+
+
+def test_pose_folder_mistakes_are_refused(tmp_path, capsys):
+    from test_triangulate_cli import _rig, _truth, _write_session
+
+    folders = _write_session(tmp_path / "pose", _rig(), _truth())
+    calib = _calib(tmp_path / "c.toml")
+    base = ["triangulate", "--calib", calib]
+    refused(capsys, base + ["--pose", folders[0], folders[0], folders[2], "--out", tmp_path / "o.trc"],
+            [calib, *folders], [tmp_path / "o.trc"], "is given twice")
+    inside = folders[0] / "cam01.9999.json"  # would be read back as a frame of camera 1
+    refused(capsys, base + ["--pose", *folders, "--out", inside], [calib, *folders], [inside], "would be read as input")
+    frame = folders[1] / "cam02.0003.json"
+    data = json.loads(frame.read_text())
+    data["people"][0]["pose_keypoints_2d"][3] = 1e30
+    frame.write_text(json.dumps(data))
+    refused(capsys, base + ["--pose", *folders, "--out", tmp_path / "o.trc"], [calib, *folders], [tmp_path / "o.trc"],
+            "keypoint 1 is at (1e+30")
 
 
 def test_json_frame_number_cannot_ask_for_gigabytes(tmp_path, capsys):

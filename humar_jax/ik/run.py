@@ -15,6 +15,7 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
+from humar_jax import interrupts
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
@@ -225,6 +226,7 @@ def run_ik(
 
         bar = tqdm(total=n_frames, unit="frame", desc="ik")
     for start in iterator:
+        interrupts.checkpoint()  # Ctrl-C lost in a gc callback stops here
         stop = min(start + CHUNK_FRAMES, n_frames)
         chunk = np.full((CHUNK_FRAMES, len(MARKER_NAMES), 3), np.nan, np.float32)
         chunk[: stop - start] = tgt32[start:stop]
