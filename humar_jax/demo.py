@@ -291,5 +291,8 @@ def _plot(path: Path, trial, kp3d, tri_err, aug_err, ik, q_gt, rig) -> None:
     ax.set_title("action labels of the trial")
     fig.suptitle("humar demo: synthetic trial -> 2D detector model -> triangulation -> LSTM augmenter -> IK")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    from humar_jax.io.safe import staged
+
+    with staged(path) as (tmp,):
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
