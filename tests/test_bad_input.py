@@ -257,10 +257,18 @@ def _calib(path: Path, scale: float = 1.0) -> Path:
     return write_calibration_toml(path, _scaled(_rig(), scale))
 
 
+def _empty_cams(root: Path) -> list[Path]:
+    """Three pose folders for the three cameras of :func:`_calib` (the refusals come before reading them)."""
+    cams = [root / f"cam{i}" for i in (1, 2, 3)]
+    for c in cams:
+        c.mkdir()
+    return cams
+
+
 def test_output_equal_to_an_input_is_refused(tmp_path, capsys):
     src = _trc(tmp_path / "in.trc")
     calib = _calib(tmp_path / "c.toml")
-    (tmp_path / "cam").mkdir()
+    cams = _empty_cams(tmp_path)
     link = tmp_path / "link.trc"
     link.symlink_to(src)
     cases = [
@@ -268,8 +276,8 @@ def test_output_equal_to_an_input_is_refused(tmp_path, capsys):
         (["ik", "--trc", src, "--out", link], "--out", "is also the input --trc"),  # through a link
         (["ik", "--trc", src, "--static-trc", tmp_path / "st.trc", "--out", tmp_path / "st.trc"], "", "input --static-trc"),
         (["augment", "--trc", src, "--height", 1.7, "--mass", 70, "--out", src], "", "is also the input --trc"),
-        (["triangulate", "--calib", calib, "--pose", tmp_path / "cam", "--out", calib], "", "input --calib"),
-        (["triangulate", "--calib", calib, "--pose", tmp_path / "cam", "--out", tmp_path / "a.trc", "--csv",
+        (["triangulate", "--calib", calib, "--pose", *cams, "--out", calib], "", "input --calib"),
+        (["triangulate", "--calib", calib, "--pose", *cams, "--out", tmp_path / "a.trc", "--csv",
           tmp_path / "a.trc"], "", "--csv"),
         (["calibrate", "convert", calib, calib], "", "is also the input SRC"),
         (["calibrate", "extrinsics", "--calib", calib, "--points", tmp_path / "p.csv", "--out", calib], "", "input --calib"),
@@ -288,8 +296,8 @@ def test_unwritable_output_is_refused_before_the_work(tmp_path, capsys):
     (tmp_path / "adir.mot").mkdir()
     refused(capsys, ["ik", "--trc", src, "--out", tmp_path / "adir.mot"], [src], [], "it is a folder")
     calib = _calib(tmp_path / "c.toml")
-    (tmp_path / "cam").mkdir()  # the second output unwritable: refused before the first is written
-    refused(capsys, ["triangulate", "--calib", calib, "--pose", tmp_path / "cam", "--out", tmp_path / "t.trc",
+    cams = _empty_cams(tmp_path)  # the second output unwritable: refused before the first is written
+    refused(capsys, ["triangulate", "--calib", calib, "--pose", *cams, "--out", tmp_path / "t.trc",
                      "--csv", tmp_path / "afile" / "t.csv"], [src, calib], [tmp_path / "t.trc"], "is a file")
 
 

@@ -48,7 +48,6 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from humar_jax.io.safe import check_outputs
     from humar_jax.validate import check_count, check_positive_or_inf, check_range, check_rate_hz
 
     check_rate_hz("--rate", args.rate)
@@ -59,8 +58,6 @@ def _check_args(args: argparse.Namespace) -> None:
     check_range("--likelihood-threshold", args.likelihood_threshold, 0.0, 1.0, "keypoint confidences are in [0, 1]")
     check_positive_or_inf("--reproj-threshold", args.reproj_threshold)
     check_positive_or_inf("--max-spread-m", args.max_spread_m)
-    check_outputs({"--calib": args.calib, "--pose": args.pose}, {"--out": args.out, "--csv": args.csv},
-                  input_folders={"--pose": args.pose})
 
 
 def _triangulate_chunks(rig, uv, conf, config):
@@ -128,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.io import openpose_json
     from pathlib import Path
 
-    from humar_jax.io.safe import staged
+    from humar_jax.io.safe import check_outputs, staged
     from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
     from humar_jax.triangulation import TriangulationConfig, fill_gaps
@@ -145,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
                           "folders were given; give one --pose folder per camera, in calibration order")
     if args.min_cameras > V:
         raise ConfigError(f"--min-cameras {args.min_cameras} is more than the {V} cameras of {args.calib}")
+    check_outputs({"--calib": args.calib, "--pose": args.pose}, {"--out": args.out, "--csv": args.csv},
+                  input_folders={"--pose": args.pose})
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
