@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 
 from humar_jax import __version__
@@ -101,9 +102,12 @@ def console() -> None:
     interpreter's final flush does not print a second BrokenPipeError. After Ctrl-C the process
     leaves at once (``os._exit``): XLA's threads may still be running the interrupted computation,
     and tearing the interpreter down under them crashed it (SIGSEGV instead of 130) in 5 of 6 tries;
-    the temporaries were already removed by the writers' cleanup.
+    the temporaries were already removed by the writers' cleanup. Once the command has returned,
+    Ctrl-C is ignored: its outputs are complete, so a late Ctrl-C must not report a failure.
     """
     code = main()
+    if code != 130:  # the command is over: a Ctrl-C during the flush and teardown must not turn 0 into 130
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         sys.stdout.flush()
     except BrokenPipeError:

@@ -477,3 +477,19 @@ def test_ctrl_c_stops_synth_with_130_and_leaves_nothing(tmp_path):
         results.append((rc, sorted(str(q.relative_to(tmp_path)) for q in out.rglob("*")) if out.exists() else []))
         assert "ignored" not in err and "Traceback" not in err, err
     assert results == [(130, [])] * 4, results
+
+
+def test_ctrl_c_after_a_clean_finish_exits_0(tmp_path):
+    """A Ctrl-C that lands after the command returned (the flush, the interpreter's teardown) used to
+    turn a complete run into a failure; the console ignores it once the command is over."""
+    calib = _calib(tmp_path / "c.toml")
+    code = textwrap.dedent(f"""
+        import atexit, os, signal, sys, time
+        atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(0.2)))
+        from humar_jax.cli import console
+        sys.argv = ["humar", "calibrate", "show", {str(calib)!r}]
+        console()
+    """)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "KeyboardInterrupt" not in r.stderr and "cam_01" in r.stdout, r.stderr
