@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.validate import check_subject
     from humar_jax.io.trc import read_trc_world, write_trc
 
+    from humar_jax.errors import ConfigError
     from humar_jax.io.safe import check_outputs
     from humar_jax.validate import check_count
 
@@ -55,8 +56,6 @@ def run(args: argparse.Namespace) -> int:
     kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
     A.check_keypoint_scale(kp, args.height, source=str(args.trc))
     if args.window * trc.num_frames > MAX_WINDOW_STEPS:  # (T, N) windows are held in memory at once
-        from humar_jax.errors import ConfigError
-
         raise ConfigError(f"--window {args.window} over {trc.num_frames} frames is {args.window * trc.num_frames:.3g} "
                           f"network steps, more than the {MAX_WINDOW_STEPS:.0e} allowed; use a smaller --window "
                           "or split the trial")

@@ -122,9 +122,9 @@ def _quality_warnings(args, rig, valid, used) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from humar_jax import skeletons
     from humar_jax.camera.io import read_calibration
-    from humar_jax.io import openpose_json
     from pathlib import Path
 
+    from humar_jax.io import openpose_json
     from humar_jax.io.safe import check_outputs, staged
     from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
