@@ -493,3 +493,19 @@ def test_ctrl_c_after_a_clean_finish_exits_0(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "KeyboardInterrupt" not in r.stderr and "cam_01" in r.stdout, r.stderr
+
+
+def test_outputs_through_links_and_onto_devices(tmp_path, capsys):
+    """A link is written through (the link stays, its target is replaced atomically); a device or a
+    pipe is refused: renaming over ``/dev/stdout`` would replace the device entry itself."""
+    real = tmp_path / "real.txt"
+    real.write_text("old")
+    link = tmp_path / "link.txt"
+    link.symlink_to(real)
+    safe.write_text(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"
+    fifo = tmp_path / "pipe.mot"
+    os.mkfifo(fifo)
+    refused(capsys, ["ik", "--trc", _trc(tmp_path / "in.trc"), "--out", fifo], [tmp_path / "in.trc"], [],
+            "it is not a regular file")
+    assert fifo.exists() and not fifo.is_file()

@@ -61,10 +61,22 @@ def _key(path) -> str:
     return os.path.normcase(os.path.realpath(os.path.expanduser(str(path))))
 
 
+def _target(path) -> Path:
+    """The file a write to ``path`` replaces: a link's target (the link stays); refuses folders and
+    non-files (``/dev/stdout``, a pipe), which a rename would replace rather than write into."""
+    p = Path(path)
+    if p.is_symlink():
+        p = Path(os.path.realpath(p))
+    if p.is_dir():
+        raise OutputFileError(f"cannot write {path}: it is a folder; give a file name")
+    if p.exists() and not p.is_file():
+        raise OutputFileError(f"cannot write {path}: it is not a regular file (a device or a pipe?); give a file path")
+    return p
+
+
 def _writable_folder(path: Path) -> None:
     """Refuse an output whose folder cannot be created or written (probed with a temporary file)."""
-    if path.is_dir():
-        raise OutputFileError(f"cannot write {path}: it is a folder; give a file name")
+    path = _target(path)
     folder = path.parent
     while not folder.exists():  # the writer creates missing folders; probe the nearest existing one
         if folder == folder.parent:
@@ -149,7 +161,7 @@ def staged(*paths) -> Iterator[list[Path]]:
     """Temporary paths for ``paths`` (``None`` entries stay ``None``); when the block succeeds all are
     renamed into place together (Ctrl-C deferred meanwhile); on any error none is, and the temporaries
     are removed. ``OSError`` inside the block becomes :class:`OutputFileError`."""
-    targets = [None if p is None else Path(p) for p in paths]
+    targets = [None if p is None else _target(p) for p in paths]
     temps: list[Path | None] = []
     try:
         for t in targets:

@@ -87,7 +87,7 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
     """Compute (or reuse the cached) derived inputs of every trial of ``ds`` (a SynthDataset)."""
     from humar_jax import interrupts
     from humar_jax.augmenter.net import load_augmenter
-    from humar_jax.io.safe import atomic_write
+    from humar_jax.io.safe import atomic_write, write_text
 
     config = config or default_config()
     aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
@@ -102,7 +102,7 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
         stale = [out / f"s{s:02d}_t{t:02d}.npz" for s, t in keys] if overwrite else []
     for path in stale:
         path.unlink(missing_ok=True)
-    (out / "derived.json").write_text(json.dumps(meta, indent=1))
+    write_text(out / "derived.json", json.dumps(meta, indent=1))
     rig = ds.rig()
     bar = None
     if progress:

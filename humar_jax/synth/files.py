@@ -34,6 +34,7 @@ from humar_jax.synth import rigs
 from humar_jax.synth.render import RenderConfig, internal_factor, render_trial
 from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
 from humar_jax.errors import ConfigError, InputFileError
+from humar_jax.io.safe import write_error
 from humar_jax.skeletons import HALPE26
 from humar_jax.validate import check_seed
 
@@ -132,8 +133,7 @@ def write_dataset(out_dir, config: SessionConfig, render: RenderConfig | None = 
             for stale in old - {f["file"] for f in manifest["files"]}:  # trials of a replaced, larger dataset
                 (out_dir / stale).unlink(missing_ok=True)
     except OSError as exc:
-        raise InputFileError(f"cannot write the dataset to {out_dir}: {exc.strerror or exc}; nothing was "
-                             "changed there") from None
+        raise write_error(out_dir, exc) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
         if not (out_dir / "manifest.json").exists():
