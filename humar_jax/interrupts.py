@@ -2,9 +2,11 @@
 
 JAX registers a garbage-collection callback (``_xla_gc_callback``); a ``KeyboardInterrupt`` raised
 while Python runs it is printed as "Exception ignored in ..." and lost, so a busy loop that
-allocates (``humar synth``) ignored Ctrl-C most of the time. :func:`handle_sigint` installs a
-handler that *records* the interrupt before raising it: when the raise is swallowed, the record
-stays, and :func:`checkpoint` (called between units of work) raises it again.
+allocates (``humar synth``) ignored Ctrl-C in 5 of 8 tries. :func:`handle_sigint` installs a handler
+that *records* the interrupt; inside a gc callback it does not raise but sends SIGINT again a moment
+later (after the callback returned), and anywhere else it raises. Should a raise still be lost
+(another callback, a ``__del__``), the record stays and :func:`checkpoint`, called between units of
+work, raises it.
 
 :func:`deferred` holds an interrupt back while outputs are renamed into place (all or none), and
 :func:`done` marks a command's outputs complete: a Ctrl-C after that no longer turns a finished
@@ -14,6 +16,8 @@ command into exit 130.
 from __future__ import annotations
 
 import contextlib
+import gc
+import os
 import signal
 import threading
 
@@ -22,15 +26,46 @@ class _State:
     interrupted = False
     deferred = 0
     done = False
+    generation = 0  # bumped whenever an interrupt is raised or the handler removed: stale re-sends are dropped
 
 
 _state = _State()
 
 
+#: Delay before an interrupt that arrived inside a gc callback is delivered again (s).
+REDELIVER_S = 0.05
+
+
+def _in_gc_callback(frame) -> bool:
+    """Whether ``frame`` runs inside a garbage-collection callback (where a raise is swallowed)."""
+    codes = {getattr(cb, "__code__", None) for cb in gc.callbacks}
+    while frame is not None:
+        if frame.f_code in codes:
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _on_sigint(signum, frame) -> None:
     _state.interrupted = True
-    if _state.deferred == 0 and not _state.done:
-        raise KeyboardInterrupt
+    if _state.deferred or _state.done:
+        return
+    if _in_gc_callback(frame):  # raising here would be printed as "Exception ignored" and lost: ask again
+        timer = threading.Timer(REDELIVER_S, _redeliver, (_state.generation,))
+        timer.daemon = True
+        timer.start()
+        return
+    _raise()
+
+
+def _redeliver(generation: int) -> None:
+    if generation == _state.generation:  # not raised meanwhile (by a checkpoint), handler still ours
+        os.kill(os.getpid(), signal.SIGINT)
+
+
+def _raise():
+    _state.generation += 1
+    raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -44,6 +79,7 @@ def handle_sigint():
     try:
         yield
     finally:
+        _state.generation += 1
         signal.signal(signal.SIGINT, previous)
 
 
@@ -55,7 +91,7 @@ def interrupted() -> bool:
 def checkpoint() -> None:
     """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed (call between units of work)."""
     if _state.interrupted and _state.deferred == 0 and not _state.done:
-        raise KeyboardInterrupt
+        _raise()
 
 
 @contextlib.contextmanager

@@ -418,10 +418,12 @@ def test_synth_keeps_unlisted_files_and_replaces_only_its_own(tmp_path, capsys):
     capsys.readouterr()
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the swallowing itself
-def test_sigint_swallowed_by_a_gc_callback_is_not_lost():
+def test_sigint_swallowed_by_a_gc_callback_is_not_lost(monkeypatch):
     """JAX's ``_xla_gc_callback`` swallowed Ctrl-C: an exception raised inside a gc callback is
-    printed and dropped. The handler records it, so the next checkpoint raises."""
+    printed ("Exception ignored in ...") and dropped. The handler does not raise there: it records
+    the interrupt (the next checkpoint raises it) and sends SIGINT again once the callback is over."""
+    unraisable = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
     fired = []
 
     def callback(phase, info):
@@ -436,9 +438,20 @@ def test_sigint_swallowed_by_a_gc_callback_is_not_lost():
             gc.collect()
         finally:
             gc.callbacks.remove(callback)
-        assert fired and interrupts.interrupted()
+        assert fired and interrupts.interrupted() and not unraisable
         with pytest.raises(KeyboardInterrupt):
             interrupts.checkpoint()
+    with interrupts.handle_sigint():  # the re-sent SIGINT raises outside the callback by itself
+        gc.callbacks.append(callback)
+        fired.clear()
+        try:
+            gc.collect()
+        finally:
+            gc.callbacks.remove(callback)
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(200):
+                time.sleep(0.01)
+    assert not unraisable
 
 
 def test_sigint_after_the_outputs_are_complete_does_not_fail_the_command():
