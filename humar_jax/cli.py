@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 
 from humar_jax import __version__
@@ -32,8 +33,16 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's error format: one ``error:`` line naming the command, exit status 2
+    (argparse's own format is a usage block, then ``PROG: error: ...``). Sub-parsers inherit it."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="humar",
         description="humar-jax: real-time, biomechanically consistent human action recognition.",
     )
@@ -70,13 +79,16 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    from humar_jax import interrupts
+
     try:
-        result = args.func(args)
+        with interrupts.handle_sigint():
+            result = args.func(args)
     except HumarError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted: nothing was written or replaced by the unfinished step", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `humar ... | head`: the reader left; not an error of ours
         return 0
@@ -87,14 +99,23 @@ def console() -> None:
     """Entry point of the ``humar`` console script: :func:`main`, then exit with its status.
 
     After a closed pipe (``humar ... | head``) stdout is pointed at /dev/null so that the
-    interpreter's final flush does not print a second BrokenPipeError.
+    interpreter's final flush does not print a second BrokenPipeError. After Ctrl-C the process
+    leaves at once (``os._exit``): XLA's threads may still be running the interrupted computation,
+    and tearing the interpreter down under them crashed it (SIGSEGV instead of 130) in 5 of 6 tries;
+    the temporaries were already removed by the writers' cleanup. Once the command has returned,
+    Ctrl-C is ignored: its outputs are complete, so a late Ctrl-C must not report a failure.
     """
     code = main()
+    if code != 130:  # the command is over: a Ctrl-C during the flush and teardown must not turn 0 into 130
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         sys.stdout.flush()
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
+    if code == 130:
+        sys.stderr.flush()
+        os._exit(code)
     sys.exit(code)
 
 

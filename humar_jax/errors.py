@@ -25,3 +25,8 @@ class MissingWeightsError(HumarError):
 
 class ConfigError(HumarError):
     """An impossible option or combination of options."""
+
+
+class OutputFileError(InputFileError):
+    """An output cannot be written (unwritable folder, full disk) or would replace an input. A subclass
+    of :class:`InputFileError`, which write failures raised before it existed."""

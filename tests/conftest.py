@@ -9,6 +9,9 @@
   data or the augmenter weights are absent they skip with the reason, except under
   ``HUMAR_STRICT_DATA=1`` (set by ``.ci/run``), where they *fail*: CI must not turn green by
   skipping what it could not check. In strict mode any other skip fails too (a backstop hook).
+  That folder is read-only for the suite: :func:`_shared_data_untouched` fails
+  the run if any file appears or changes there (OpenSim, for one, writes ``opensim.log`` into the
+  folder of a model it loads unless its file sink is removed: use :func:`import_opensim`).
 """
 
 from __future__ import annotations
@@ -61,6 +64,40 @@ def shared_data() -> Path:
     if not root.is_dir():
         missing(f"real data not found at {root} (set HUMAR_SHARED_DATA to its location)")
     return root
+
+
+def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
+    out = {}
+    for folder, _, files in os.walk(root):
+        for name in files:
+            p = os.path.join(folder, name)
+            try:
+                st = os.stat(p)
+            except OSError:
+                continue
+            out[p] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_data_untouched():
+    """Fail the session if a test wrote into the shared real data (new or modified files)."""
+    root = shared_data_dir()
+    before = _snapshot(root) if root.is_dir() else {}
+    yield
+    after = _snapshot(root) if root.is_dir() else {}
+    changed = sorted(p for p, v in after.items() if before.get(p) != v)
+    if changed:
+        pytest.fail(f"tests wrote into the read-only shared data {root}: {', '.join(changed[:5])}", pytrace=False)
+
+
+def import_opensim():
+    """``opensim`` (a test dependency), with its log file switched off: it would land next to the
+    model or data file being read, i.e. in ``../shared/data``."""
+    import opensim as osim
+
+    osim.Logger.removeFileSink()
+    return osim
 
 
 def require(path: Path) -> Path:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import require, require_glob
+from conftest import import_opensim, require, require_glob
 
 from humar_jax.body import topology as topo
 from humar_jax.conventions import C_WORLD_YUP
@@ -73,7 +73,7 @@ def check_agreement(run, mot_path, dataset: str) -> None:
 
 
 def test_root_convention_matches_opensim(shared_data):
-    import opensim as osim
+    osim = import_opensim()
     model_path = require(shared_data / WALK)
     m = osim.Model(str(model_path))
     state = m.initSystem()

@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import require
+from conftest import import_opensim, require
 
 from humar_jax import cli
 from humar_jax.body import topology as topo
@@ -41,8 +41,7 @@ VALLEY = {f"{n}_{s}" for n in ("shoulder_rotation", "forearm_pronation") for s i
 
 @pytest.fixture(scope="module")
 def osim():
-    osim = pytest.importorskip("opensim")
-    osim.Logger.removeFileSink()  # no opensim.log next to the inputs or in the repository
+    osim = import_opensim()  # no opensim.log next to the inputs or in the repository
     osim.Logger.setLevelString("warn")
     return osim
 
@@ -305,5 +304,5 @@ def test_cli_writes_the_model_and_refuses_to_overwrite_inputs(osim, walk, tmp_pa
                  ["--out", str(mot), "--osim-out", str(mot)]):
         assert cli.main(["ik", "--trc", str(short), *args, "--quiet"]) == 2
         err = capsys.readouterr().err
-        assert err.startswith("error:") and "same file" in err and "Traceback" not in err
+        assert err.startswith("error:") and ("is also the input" in err or "is also the output" in err) and "Traceback" not in err
     assert short.read_bytes() == before

@@ -42,7 +42,7 @@ import numpy as np
 
 from humar_jax.body import topology as topo
 from humar_jax.body.dofs import DOF_NAMES, ROOT_NAMES
-from humar_jax.io.files import atomic_write_text
+from humar_jax.safe_io import write_text
 
 #: OpenSim document version written (OpenSim 4.0+ format, read by 4.x).
 OSIM_DOCUMENT_VERSION = "40000"
@@ -229,7 +229,7 @@ def write_osim(path: str | Path, model, name: str | None = None) -> Path:
     """Write ``model`` as an OpenSim ``.osim`` at ``path`` (atomically); the model is named
     ``name`` (default: the file's stem)."""
     path = Path(path)
-    return atomic_write_text(path, osim_xml(model, name or path.stem))
+    return write_text(path, osim_xml(model, name or path.stem))
 
 
 def opensim_ik(osim_path: str | Path, trc_path: str | Path, marker_weights: dict[str, float],

@@ -48,13 +48,15 @@ from humar_jax.camera.opencv_io import dist5, read_opencv, write_calibration_ope
 from humar_jax.camera.world import (FileWorld, WorldFrame, WorldOptions, file_world_from_metadata,
                                     to_project_world, with_camera_frame_check)
 from humar_jax.errors import CalibrationError, InputFileError
-from humar_jax.io.files import atomic_write_text
+from humar_jax.safe_io import check_input_file, write_text
 
 __all__ = ["read_calibration", "read_calibration_world", "read_calibration_file", "read_qca",
            "write_calibration_toml", "write_calibration_opencv", "WorldOptions", "WorldFrame", "FileWorld"]
 
 #: A camera farther than this from the world origin means the file is not in metres.
 MAX_CAMERA_DISTANCE_M = 50.0
+#: Where cameras usually stand (m from the origin): picks the likelier unit of a non-metre file.
+TYPICAL_CAMERA_DISTANCE_M = 3.0
 UNIT_SCALE_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
@@ -105,8 +107,7 @@ def _read_file(path, units, cameras) -> tuple[CameraRig, FileWorld]:
     path = Path(path)
     if units is not None and units not in UNIT_SCALE_TO_M:
         raise CalibrationError(f"unknown length unit {units!r}: use one of {sorted(UNIT_SCALE_TO_M)}")
-    if not path.is_file():
-        raise InputFileError(f"calibration file not found: {path}")
+    check_input_file(path, "calibration file")
     if path.stat().st_size == 0:
         raise InputFileError(f"calibration file is empty: {path}")
     name = path.name.lower()
@@ -215,7 +216,7 @@ def write_calibration_toml(path, rig: CameraRig, metadata: dict | None = None) -
         value = str(v).lower() if isinstance(v, bool) else (repr(float(v)) if isinstance(v, (int, float))
                                                               else json.dumps(str(v)))
         lines.append(f"{_toml_key(k)} = {value}")
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -324,11 +325,17 @@ def _refuse_millimetres(rig: CameraRig, path: Path) -> None:
     dist_m = np.linalg.norm(np.asarray(rig.camera_centres_world_m(), np.float64), axis=-1)
     far = float(np.nanmax(dist_m)) if dist_m.size else 0.0
     if far > MAX_CAMERA_DISTANCE_M:
+        # the unit that puts the cameras (median distance) nearest a room-scale TYPICAL_CAMERA_DISTANCE_M
+        typical = float(np.nanmedian(dist_m))
+        unit = min(("cm", "mm"), key=lambda u: abs(np.log(typical * UNIT_SCALE_TO_M[u] / TYPICAL_CAMERA_DISTANCE_M)))
+        other = "mm" if unit == "cm" else "cm"
         raise CalibrationError(
             f"{path}: a camera is {far:.0f} length units from the world origin; lengths must be metres "
             f"and no camera is expected beyond {MAX_CAMERA_DISTANCE_M:.0f} m, so this calibration is "
-            "most likely in millimetres. Pass `--units mm` (read_calibration(..., units='mm')) to "
-            "convert it, or `--units m` if it really is in metres.")
+            f"most likely in {'centimetres' if unit == 'cm' else 'millimetres'} (cameras about "
+            f"{typical * UNIT_SCALE_TO_M[unit]:.1f} m away). Pass `--units {unit}` (read_calibration(..., "
+            f"units='{unit}')) to convert it, `--units {other}` if it is in {other}, or `--units m` if it "
+            "really is in metres.")
 
 
 def _scale(rig: CameraRig, factor: float) -> CameraRig:

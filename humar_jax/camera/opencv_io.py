@@ -16,6 +16,7 @@ import numpy as np
 
 from humar_jax.camera.model import CameraRig, make_rig, validate_rig
 from humar_jax.errors import CalibrationError, InputFileError
+from humar_jax.safe_io import staged
 
 
 def read_opencv(path: Path) -> tuple[CameraRig, str, dict]:
@@ -129,11 +130,12 @@ def write_calibration_opencv(path, rig: CameraRig, metadata: dict | None = None)
     path = Path(path)
     validate_rig(rig)
     names = rig.names or tuple(f"cam_{i + 1:02d}" for i in range(rig.num_views))
-    tmp = path.with_name(path.name + ".tmp" + path.suffix)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
+    with staged(path) as (tmp,):
+        _write(cv2, tmp, path, rig, names, metadata)
+    return path
+
+
+def _write(cv2, tmp: Path, path: Path, rig: CameraRig, names, metadata) -> None:
     fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
     if not fs.isOpened():
         raise InputFileError(f"cannot write {path} (is its folder writable?)")
@@ -153,8 +155,6 @@ def write_calibration_opencv(path, rig: CameraRig, metadata: dict | None = None)
         if rig.size_wh:
             fs.write(f"size_{n}", np.asarray(rig.size_wh[i], np.float64).reshape(1, 2))
     fs.release()
-    tmp.replace(path)
-    return path
 
 
 def dist5(d, path, key) -> np.ndarray:

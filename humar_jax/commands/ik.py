@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+#: Most LM iterations per frame ``--iterations`` accepts.
+MAX_ITERATIONS = 200
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trc", required=True, help="marker TRC with OpenCap-named markers (e.g. *_LSTM.trc)")
@@ -43,26 +46,27 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import read_trc_world
     from humar_jax.errors import ConfigError
-    from humar_jax.io.files import refuse_overwrite
-    from humar_jax.validate import check_subject
+    from pathlib import Path
+
+    from humar_jax.safe_io import check_outputs, staged
+    from humar_jax.validate import check_count, check_range, check_subject
     from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
 
-    refuse_overwrite({"--out": args.out, "--osim-out": args.osim_out},
-                     {"--trc": args.trc, "--static-trc": args.static_trc})
-    check_subject(args.height, args.mass)
+    check_outputs({"--trc": args.trc, "--static-trc": args.static_trc}, {"--out": args.out, "--osim-out": args.osim_out})
     config = ik.default_config()
     if args.iterations is not None:
-        if args.iterations < 1:
-            raise ConfigError("--iterations must be >= 1")
-        config = dataclasses.replace(config, iterations=args.iterations)
+        iterations = check_count("--iterations", args.iterations, 1, MAX_ITERATIONS,
+                                 "LM converges in about 8; more only costs time")
+        config = dataclasses.replace(config, iterations=iterations)
     if args.keypoint_weight is not None:
-        config = dataclasses.replace(config, keypoint_weight=args.keypoint_weight)
-    trc, p_world, up = read_trc_world(args.trc, up=args.up)
+        weight = check_range("--keypoint-weight", args.keypoint_weight, 0.0, 1e3, "a weight relative to the markers' 1")
+        config = dataclasses.replace(config, keypoint_weight=weight)
+    trc, p_world, up = read_trc_world(args.trc, up=args.up, verify_up=True)
     model, static = None, None
     if args.static_trc and args.static == "auto":
         raise ConfigError("--static auto calibrates on the trial itself; it cannot be combined with --static-trc")
     if args.static_trc:
-        st, p_static, _ = read_trc_world(args.static_trc, up=args.up)
+        st, p_static, _ = read_trc_world(args.static_trc, up=args.up, verify_up=True)
         window = parse_frame_range(args.static, st.num_frames) if args.static else (0, st.num_frames)
         model = build_model(p_static, st.names, args.height, args.mass, window)
         how = f"calibrated on {args.static_trc} frames {window[0]}:{window[1]}"
@@ -78,11 +82,12 @@ def run(args: argparse.Namespace) -> int:
     result = run_ik(p_world, trc.names, trc.time_s, height_m=args.height, mass_kg=args.mass,
                     static=static, config=config, model=model, progress=not args.quiet,
                     rescale=not args.no_rescale)
-    if args.osim_out:
-        from humar_jax.body.osim import write_osim
+    with staged(args.out, args.osim_out) as (mot_tmp, osim_tmp):  # both files or neither
+        if args.osim_out:
+            from humar_jax.body.osim import write_osim
 
-        write_osim(args.osim_out, result.model)
-    write_mot(args.out, result.time_s, result.root, result.q_rad, model_file=args.osim_out)
+            write_osim(osim_tmp, result.model, name=Path(args.osim_out).stem)
+        write_mot(mot_tmp, result.time_s, result.root, result.q_rad, model_file=args.osim_out)
     rms_mm = result.residual_rms_m * 1e3
     ok = np.isfinite(rms_mm)
     print(f"{args.trc}: {trc.num_frames} frames, {len(result.markers_used)} markers, {up.upper()}-up; model {how}")

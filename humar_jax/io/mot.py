@@ -30,7 +30,7 @@ import numpy as np
 
 from humar_jax.body.dofs import DOF_NAMES, NUM_DOFS, ROOT_NAMES
 from humar_jax.errors import InputFileError
-from humar_jax.io.files import atomic_write_text
+from humar_jax.safe_io import check_input_file, write_text
 
 #: Column labels written by :func:`write_mot` (after ``time``).
 MOT_COLUMNS: tuple[str, ...] = ROOT_NAMES + DOF_NAMES
@@ -82,7 +82,7 @@ def write_mot(
         "\t".join(("time",) + MOT_COLUMNS),
     ]
     rows = ["\t".join(f"{v:.8f}" if np.isfinite(v) else "nan" for v in row) for row in data]
-    return atomic_write_text(path, "\n".join(header + rows) + "\n")
+    return write_text(path, "\n".join(header + rows) + "\n")
 
 
 def read_mot(path: str | Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
@@ -96,8 +96,7 @@ def read_mot(path: str | Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
         truncated rows.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"motion file not found: {path}")
+    check_input_file(path, "motion file")
     lines = path.read_text(errors="replace").splitlines()
     try:
         end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
