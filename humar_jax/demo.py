@@ -145,7 +145,8 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     aug = _augmenter(config)
     t0 = time.perf_counter()
     markers = np.asarray(
-        augmenter.augment_sequence(aug, jnp.asarray(kp3d, jnp.float32), subject.height_m, subject.mass_kg),
+        augmenter.augment_sequence(aug, jnp.asarray(kp3d, jnp.float32), subject.height_m, subject.mass_kg,
+                                   rate_hz=config.rate_hz),
         np.float64,
     )
     timings["augment_s"] = time.perf_counter() - t0
@@ -153,7 +154,8 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     # reference: the augmenter on ground-truth keypoints isolates the marker-placement mismatch
     # between OpenCap's training markers and this body model's
     markers_clean = np.asarray(
-        augmenter.augment_sequence(aug, jnp.asarray(kp_gt, jnp.float32), subject.height_m, subject.mass_kg),
+        augmenter.augment_sequence(aug, jnp.asarray(kp_gt, jnp.float32), subject.height_m, subject.mass_kg,
+                                   rate_hz=config.rate_hz),
         np.float64,
     )
     aug_err_clean = np.linalg.norm(markers_clean - markers_gt, axis=-1)

@@ -13,14 +13,9 @@ mid_hip``, with ``mid_hip = (RHip + LHip) / 2``. These statistics live in OpenSi
 :func:`humar_jax.conventions.yup_from_world` / ``world_from_yup`` turn the Z-up world into it and
 back.
 
-The LSTM is causal, so the library runs it **streaming**: :func:`init_state` and :func:`step`
-carry every layer's ``(h, c)`` from frame to frame, exactly equal to running the whole sequence
-(:func:`augment_sequence`). OpenCap and rt-cosmik instead re-run a fresh network over the last 30
-frames at every frame; :func:`augment_windowed` reproduces that mode for comparison.
-
-A frame whose keypoints (or height/mass) are not finite is *flagged*: that part's markers are NaN
-for the frame and its LSTM state is held unchanged, so the next valid frame continues from the
-last valid one (the state is never poisoned by NaN).
+Running it (streaming state, input-rate adaptation, sequences, windows) is
+:mod:`humar_jax.augmenter.stream`, whose public names are re-exported here: :func:`init_state`,
+:func:`step`, :func:`step_flagged`, :func:`augment_sequence`, :func:`augment_windowed`.
 
 Weights are installed once with ``humar augmenter install`` (:mod:`humar_jax.augmenter.weights`)
 and loaded with :func:`load_augmenter`.
@@ -37,11 +32,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax.conventions import world_from_yup, yup_from_world
 from humar_jax.errors import HumarError
-from humar_jax.validate import check_subject
 from humar_jax.skeletons import HALPE26
-from humar_jax.precision import full_f32
 
 from humar_jax.augmenter.spec import (  # noqa: F401  (re-exported: the net's public names)
     AUGMENTED_MARKERS,
@@ -54,6 +46,20 @@ from humar_jax.augmenter.spec import (  # noqa: F401  (re-exported: the net's pu
     UPPER_FEATURES,
     UPPER_LAYERS,
     UPPER_RESPONSES,
+    TRAINING_RATE_HZ,
+)
+from humar_jax.augmenter.stream import (  # noqa: F401  (re-exported: running the net)
+    AugmenterRateError,
+    AugmenterRateWarning,
+    StreamState,
+    _sequence_jit,
+    _step_jit,
+    augment_sequence,
+    augment_windowed,
+    init_state,
+    plan_substeps,
+    step,
+    step_flagged,
 )
 from humar_jax.augmenter.weights import read_installed
 
@@ -153,13 +159,18 @@ class AugmenterPart:
         return AugmenterLSTM(self.num_layers, 3 * len(self.response_names), self.hidden)
 
 
-@partial(jax.tree_util.register_dataclass)
+@partial(jax.tree_util.register_dataclass, data_fields=["parts"], meta_fields=[], drop_fields=["source"])
 @dataclass(frozen=True)
 class Augmenter:
-    """The augmenter: its parts, run side by side; outputs concatenated in part order."""
+    """The augmenter: its parts, run side by side; outputs concatenated in part order.
+
+    ``source`` (where the weights came from) is for people only: it is not part of the pytree
+    (``drop_fields``), so two copies of the same weights in different folders share every
+    compiled kernel; inside a jitted function, and after ``jax.tree.map``, it reads ``""``.
+    """
 
     parts: tuple[AugmenterPart, ...]
-    source: str = field(default="", metadata=dict(static=True))
+    source: str = field(default="", compare=False)
 
     @property
     def marker_names(self) -> tuple[str, ...]:
@@ -192,107 +203,7 @@ def load_augmenter(weights_dir: str | Path | None = None) -> Augmenter:
 
 
 # ----------------------------------------------------------------------------------------------
-# Kernels
-# ----------------------------------------------------------------------------------------------
-
-
-def _features(part: AugmenterPart, kp_model_m: jax.Array, mid_m: jax.Array, height_m, mass_kg):
-    """``(..., 26, 3)`` model-frame keypoints -> z-scored input ``(..., 3F + 2)``."""
-    idx = np.asarray(HALPE26.indices(part.feature_names))
-    rel = (kp_model_m[..., idx, :] - mid_m[..., None, :]) / height_m[..., None, None]
-    batch = rel.shape[:-2]
-    x = jnp.concatenate(
-        [
-            rel.reshape(*batch, 3 * len(idx)),
-            jnp.broadcast_to(height_m, batch)[..., None],
-            jnp.broadcast_to(mass_kg, batch)[..., None],
-        ],
-        axis=-1,
-    )
-    return (x - part.mean) / part.std
-
-
-def _part_step(part: AugmenterPart, packed, kp_model_m, mid_m, height_m, mass_kg):
-    """One frame of one part; ``packed (L, 2, ..., H)`` state (``[:, 0]`` = h, ``[:, 1]`` = c).
-
-    Returns ``(packed, markers_model_m (..., R, 3), valid (...,))``. The state is one array per
-    part rather than 2L small ones: fewer buffers per call (about 20 us per frame on CPU).
-    """
-    x = _features(part, kp_model_m, mid_m, height_m, mass_kg)
-    valid = jnp.all(jnp.isfinite(x), axis=-1)
-    x_safe = jnp.where(valid[..., None], x, 0.0)
-    carry = tuple((packed[i, 0], packed[i, 1]) for i in range(part.num_layers))
-    new_carry, y = part.net.apply({"params": part.params}, carry, x_safe)
-    new_packed = jnp.stack([jnp.stack(hc) for hc in new_carry])
-    new_carry = jnp.where(valid[..., None], new_packed, packed)
-    y = y.reshape(*y.shape[:-1], len(part.response_names), 3)
-    markers = y * height_m[..., None, None] + mid_m[..., None, :]
-    markers = jnp.where(valid[..., None, None], markers, jnp.nan)
-    return new_carry, markers, valid
-
-
-@full_f32
-def _step_kernel(aug: Augmenter, state, kp_world_m, height_m, mass_kg):
-    """All parts, one frame: ``(state, (..., 26, 3)) -> (state, (..., M, 3), valid (..., P))``."""
-    dtype = jnp.float32
-    kp_world_m = jnp.asarray(kp_world_m, dtype)
-    height_m = jnp.asarray(height_m, dtype)
-    mass_kg = jnp.asarray(mass_kg, dtype)
-    batch = kp_world_m.shape[:-2]
-    height_m = jnp.broadcast_to(height_m, batch)
-    mass_kg = jnp.broadcast_to(mass_kg, batch)
-    kp = yup_from_world(kp_world_m)
-    mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
-    new_state, outs, flags = [], [], []
-    for part, carry in zip(aug.parts, state):
-        c, m, v = _part_step(part, carry, kp, mid, height_m, mass_kg)
-        new_state.append(c)
-        outs.append(m)
-        flags.append(v)
-    markers_world = world_from_yup(jnp.concatenate(outs, axis=-2))
-    return tuple(new_state), markers_world, jnp.stack(flags, axis=-1)
-
-
-@jax.jit
-def _step_jit(aug, state, kp_world_m, height_m, mass_kg):
-    return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)
-
-
-@full_f32
-def _scan_kernel(aug, state, kp_seq_world_m, height_m, mass_kg):
-    """Time axis ``-3`` of ``(..., T, 26, 3)``. Returns ``(state, (..., T, M, 3), (..., T, P))``."""
-    kp_t = jnp.moveaxis(jnp.asarray(kp_seq_world_m, jnp.float32), -3, 0)
-
-    def body(s, kp):
-        s, m, f = _step_kernel(aug, s, kp, height_m, mass_kg)
-        return s, (m, f)
-
-    state, (m, f) = jax.lax.scan(body, state, kp_t)
-    return state, jnp.moveaxis(m, 0, -3), jnp.moveaxis(f, 0, -2)
-
-
-@jax.jit
-def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
-    batch = kp_seq_world_m.shape[:-3]
-    state = init_state(aug, batch)
-    return _scan_kernel(aug, state, kp_seq_world_m, height_m, mass_kg)
-
-
-@partial(jax.jit, static_argnames="window")
-@full_f32
-def _windowed_jit(aug, kp_seq_world_m, height_m, mass_kg, window: int):
-    t_len = kp_seq_world_m.shape[0]
-    pad = jnp.full((window - 1, *kp_seq_world_m.shape[1:]), jnp.nan, jnp.float32)
-    padded = jnp.concatenate([pad, jnp.asarray(kp_seq_world_m, jnp.float32)], axis=0)
-    idx = jnp.arange(t_len)[:, None] + jnp.arange(window)[None, :]  # (T, W)
-    windows = padded[idx]  # (T, W, 26, 3): window t ends at frame t
-    state = init_state(aug, (t_len,))
-    _, m, f = _scan_kernel(aug, state, windows, height_m, mass_kg)
-    return m[:, -1], f[:, -1]
-
-
-# ----------------------------------------------------------------------------------------------
-# Public API
+# Public helpers (running the network: humar_jax.augmenter.stream)
 # ----------------------------------------------------------------------------------------------
 
 
@@ -328,71 +239,6 @@ def check_keypoint_scale(kp_world_m: np.ndarray, height_m: float, source: str = 
             f"{height_m:g} m tall (ratio {ratio:.3g}, expected {lo:g}-{hi:g}), so the keypoints are not "
             f"in metres or the height is wrong.{hint}"
         )
-
-
-def init_state(aug: Augmenter, batch_shape: tuple[int, ...] = ()) -> tuple:
-    """Zero LSTM state: per part one float32 array ``(layers, 2, *batch_shape, hidden)``.
-
-    ``state[p][l, 0]`` is layer ``l``'s hidden state ``h`` and ``state[p][l, 1]`` its cell ``c``.
-    """
-    return tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
-
-
-def _check_kp(kp, lead: int) -> None:
-    shape = np.shape(kp)
-    if len(shape) < 2 + lead or shape[-2:] != (HALPE26.size, 3):
-        raise ValueError(f"keypoints must be (..., {'T, ' if lead else ''}{HALPE26.size}, 3) HALPE26 order, got {shape}")
-
-
-def step_flagged(aug: Augmenter, state, keypoints_world_m, height_m, mass_kg):
-    """One streaming frame, with validity flags.
-
-    Args:
-        state: from :func:`init_state` or a previous step.
-        keypoints_world_m: ``(..., 26, 3)`` HALPE26 order, world Z-up metres (NaN = missing).
-        height_m, mass_kg: scalars or ``(...)`` per stream.
-    Returns:
-        ``(state, markers_world_m (..., 43, 3), valid (..., P))``: ``valid[..., p]`` is False where
-        part ``p`` (0 lower, 1 upper) lacked a finite input this frame; its markers are then NaN
-        and its state was held.
-    """
-    _check_kp(keypoints_world_m, 0)
-    check_subject(height_m, mass_kg)
-    return _step_jit(aug, state, keypoints_world_m, height_m, mass_kg)
-
-
-def step(aug: Augmenter, state, keypoints_world_m, height_m, mass_kg):
-    """One streaming frame: ``(state, keypoints (..., 26, 3)) -> (state, markers_world_m (..., 43, 3))``.
-
-    Markers are in :attr:`Augmenter.marker_names` order (``AUGMENTED_MARKERS`` for the installed
-    model). See :func:`step_flagged` for the per-part validity flags.
-    """
-    state, markers, _ = step_flagged(aug, state, keypoints_world_m, height_m, mass_kg)
-    return state, markers
-
-
-def augment_sequence(aug: Augmenter, keypoints_world_m, height_m, mass_kg, return_valid: bool = False):
-    """Whole sequence ``(..., T, 26, 3)`` -> markers ``(..., T, 43, 3)`` from a zero state (= streaming)."""
-    _check_kp(keypoints_world_m, 1)
-    check_subject(height_m, mass_kg)
-    _, markers, valid = _sequence_jit(aug, jnp.asarray(keypoints_world_m, jnp.float32), height_m, mass_kg)
-    return (markers, valid) if return_valid else markers
-
-
-def augment_windowed(aug: Augmenter, keypoints_world_m, height_m, mass_kg, window: int = 30):
-    """OpenCap / rt-cosmik mode: frame ``t``'s markers from a fresh run over frames ``t-window+1 .. t``.
-
-    ``keypoints_world_m (T, 26, 3)`` -> ``(T, 43, 3)``; the first ``window - 1`` frames use the
-    frames available. Costs ``window`` LSTM steps per frame instead of one.
-    """
-    _check_kp(keypoints_world_m, 1)
-    if np.ndim(keypoints_world_m) != 3:
-        raise ValueError("augment_windowed takes one sequence (T, 26, 3)")
-    if window < 1:
-        raise ValueError(f"window must be >= 1 frame, got {window}")
-    check_subject(height_m, mass_kg)
-    markers, _ = _windowed_jit(aug, jnp.asarray(keypoints_world_m, jnp.float32), height_m, mass_kg, window)
-    return markers
 
 
 def neck_fill(names: tuple[str, ...] | list[str], p_world_m: np.ndarray) -> tuple[list[str], np.ndarray]:

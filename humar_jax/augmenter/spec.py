@@ -38,3 +38,16 @@ PART_SPECS: dict[str, tuple[tuple[str, ...], tuple[str, ...], int]] = {
     "lower": (LOWER_FEATURES, LOWER_RESPONSES, LOWER_LAYERS),
     "upper": (UPPER_FEATURES, UPPER_RESPONSES, UPPER_LAYERS),
 }
+
+#: The rate OpenCap's augmenter was trained at (Hz). stanfordnmbl/marker-enhancer, the training
+#: code of these models ("The LSTM model is the default model used in OpenCap (v0.3)"):
+#: ``train_lstm_linear.py`` "Default sampling frequency is 60Hz" (``default_sf = 60``), every
+#: dataset resampled to it except one body-model dataset at 100 Hz (``settings.py``,
+#: ``sampling_frequencies``), training sequences of ``num_frames = 60`` frames (1 s); its test
+#: TRCs are 60 Hz. OpenCap itself runs the augmenter at the video's rate, 60 Hz unless a session
+#: says otherwise (opencap-core ``utils.py``: "If not, set to 60"). See docs/augmenter.md.
+TRAINING_RATE_HZ = 60.0
+#: Largest factor (either way) between the rate the LSTM effectively runs at (input rate x LSTM
+#: steps per frame) and :data:`TRAINING_RATE_HZ` accepted without ``allow_rate_mismatch``; set
+#: from ``experiments/augmenter_rate.py`` (docs/augmenter.md, "Input rate").
+RATE_TOLERANCE = 1.25

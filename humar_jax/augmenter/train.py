@@ -28,6 +28,8 @@ import optax
 from flax import serialization
 
 from humar_jax.augmenter import net as A
+from humar_jax.augmenter import stream as S
+from humar_jax.chunks import scan_chunks
 from humar_jax.conventions import yup_from_world
 from humar_jax.validate import check_subject
 from humar_jax.io.trc import read_trc_world
@@ -162,23 +164,58 @@ def _split(io, val_fraction: float):
     return train, val
 
 
-@full_f32
-def _loss_fn(net, params, x, y):
-    """Masked MSE of a ``(B, W, D)`` batch run from a zero state."""
+def _masked_run(net, params, carry, x, y):
+    """Run a ``(B, W, D)`` batch from ``carry``: ``-> (carry, squared error (W,), counted values (W,))``,
+    summed over the batch and outputs; NaN inputs are zeroed, NaN targets masked."""
     valid_x = jnp.all(jnp.isfinite(x), axis=-1, keepdims=True)
     mask = valid_x & jnp.isfinite(y)
     x = jnp.where(valid_x, x, 0.0)
     y = jnp.where(mask, y, 0.0)
-    zeros = jnp.zeros((x.shape[0], net.hidden), x.dtype)
-    carry = tuple((zeros, zeros) for _ in range(net.num_layers))
 
     def body(c, xt):
         c, yt = net.apply({"params": params}, c, xt)
         return c, yt
 
-    _, pred = jax.lax.scan(body, carry, jnp.moveaxis(x, 1, 0))
+    carry, pred = jax.lax.scan(body, carry, jnp.moveaxis(x, 1, 0))
     err = jnp.where(mask, jnp.moveaxis(pred, 0, 1) - y, 0.0)
-    return jnp.sum(err**2) / jnp.maximum(jnp.sum(mask), 1)
+    return carry, jnp.sum(err**2, axis=(0, 2)), jnp.sum(mask, axis=(0, 2))
+
+
+def _zero_carry(net, batch: int, dtype=jnp.float32):
+    zeros = jnp.zeros((batch, net.hidden), dtype)
+    return tuple((zeros, zeros) for _ in range(net.num_layers))
+
+
+@full_f32
+def _loss_fn(net, params, x, y):
+    """Masked MSE of a ``(B, W, D)`` batch run from a zero state."""
+    _, sse, n = _masked_run(net, params, _zero_carry(net, x.shape[0], x.dtype), x, y)
+    return jnp.sum(sse) / jnp.maximum(jnp.sum(n), 1)
+
+
+@partial(jax.jit, static_argnums=0)
+@full_f32
+def _val_chunk(net, params, carry, xy):
+    """One chunk of a validation segment, time-major ``x (W, D)``, ``y (W, 3R)``, carrying the LSTM
+    state: ``-> (carry, (squared error (W,), counted values (W,)))``. Trailing NaN padding counts 0."""
+    x, y = xy
+    carry, sse, n = _masked_run(net, params, carry, x[None], y[None])
+    return carry, (sse, n)
+
+
+def validation_loss(net, params, segments) -> float:
+    """Masked MSE over whole validation segments ``[(x (T, D), y (T, 3R)), ...]`` (normalised
+    inputs), each run from a zero state as streaming inference does, in padded chunks
+    (:func:`humar_jax.chunks.scan_chunks`): a few compilations whatever the segment lengths."""
+    tot, cnt = 0.0, 0
+    for x, y in segments:
+        xy = (np.asarray(x, np.float32), np.asarray(y, np.float32))
+        _, (sse, n) = scan_chunks(lambda c, v: _val_chunk(net, params, c, v), _zero_carry(net, 1), xy,
+                                  S.CHUNK_FRAMES, np.nan, S.MIN_CHUNK_FRAMES)
+        if sse is not None:
+            tot += float(np.sum(sse, dtype=np.float64))
+            cnt += int(np.sum(n))
+    return tot / cnt if cnt else math.nan
 
 
 #: Adam behind global-norm clipping; the learning rate is a traced hyper-parameter (set in the
@@ -191,9 +228,6 @@ def _train_step(net, params, opt_state, x, y):
     loss, grads = jax.value_and_grad(lambda p: _loss_fn(net, p, x, y))(params)
     updates, opt_state = _OPTIMISER.update(grads, opt_state, params)
     return optax.apply_updates(params, updates), opt_state, loss
-
-
-_val_loss = jax.jit(_loss_fn, static_argnums=0)
 
 
 def train(
@@ -232,9 +266,7 @@ def train(
         raise ConfigError(f"training trials are too short for windows of {config.window} frames")
     net = A.AugmenterLSTM(config.num_layers, 3 * len(pairs.marker_names), config.hidden)
     key = jax.random.PRNGKey(config.seed)
-    zeros = jnp.zeros((1, config.hidden))
-    carry0 = tuple((zeros, zeros) for _ in range(config.num_layers))
-    params = net.init(key, carry0, jnp.zeros((1, x_all.shape[1])))["params"]
+    params = net.init(key, _zero_carry(net, 1), jnp.zeros((1, x_all.shape[1])))["params"]
     opt_state = _OPTIMISER.init(params)
     opt_state[1].hyperparams["learning_rate"] = jnp.asarray(config.learning_rate, jnp.float32)
     rng = np.random.default_rng(config.seed)
@@ -250,15 +282,7 @@ def train(
         return jnp.asarray(np.stack(xs), jnp.float32), jnp.asarray(np.stack(ys), jnp.float32)
 
     def validate(p):
-        if not val_io:
-            return math.nan
-        tot, cnt = 0.0, 0
-        for x, y in val_io:
-            xn = jnp.asarray(((x - mean) / std)[None], jnp.float32)
-            n = int(np.sum(np.isfinite(y)))
-            tot += float(_val_loss(net, p, xn, jnp.asarray(y[None], jnp.float32))) * n
-            cnt += n
-        return tot / max(cnt, 1)
+        return validation_loss(net, p, [((x - mean) / std, y) for x, y in val_io]) if val_io else math.nan
 
     history = {"train_loss": [], "val_loss": [], "val_rmse_mm": []}
     best = math.inf

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import warnings
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +23,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--window", type=int, default=0, metavar="N",
                         help="re-run a fresh network over the last N frames at each frame (OpenCap's "
                         "real-time mode, N = 30) instead of streaming; 0 = streaming (default)")
+    parser.add_argument("--substeps", type=int, default=0, metavar="K",
+                        help="LSTM steps per input frame; 0 (default) = automatic from the TRC's DataRate so that "
+                        "the network runs near the 60 Hz it was trained at (6 at 10 Hz, 2 at 30 Hz, 1 at 60 Hz); "
+                        "1 = no rate adaptation")
+    parser.add_argument("--allow-rate-mismatch", action="store_true",
+                        help="run even where the input rate cannot be brought near 60 Hz (a warning instead of an error)")
     parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
     parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
     parser.set_defaults(func=run)
@@ -39,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
     if args.window < 0:
         raise ConfigError(f"--window must be 0 (streaming) or a number of frames, got {args.window}")
+    if args.substeps < 0:
+        raise ConfigError(f"--substeps must be 0 (automatic) or a number of LSTM steps per frame, got {args.substeps}")
     if args.model:
         from humar_jax.augmenter.train import load_trained
 
@@ -58,11 +67,15 @@ def run(args: argparse.Namespace) -> int:
             )
     kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
     A.check_keypoint_scale(kp, args.height, source=str(args.trc))
-    if args.window > 0:
-        markers = np.asarray(A.augment_windowed(aug, kp, args.height, args.mass, window=args.window), dtype=float)
-    else:
-        markers, valid = A.augment_sequence(aug, kp, args.height, args.mass, return_valid=True)
-        markers = np.asarray(markers, dtype=float)
+    rate = dict(rate_hz=trc.rate_hz, substeps=args.substeps or None, allow_rate_mismatch=args.allow_rate_mismatch)
+    substeps = A.plan_substeps(**rate)  # refuses (or warns, once) before any work where the rate is far off
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", A.AugmenterRateWarning)
+        if args.window > 0:
+            markers = A.augment_windowed(aug, kp, args.height, args.mass, window=args.window, **rate)
+        else:
+            markers = A.augment_sequence(aug, kp, args.height, args.mass, **rate)
+    markers = np.asarray(markers, dtype=float)
     # An input that already holds augmented markers (e.g. OpenCap's PostAugmentation TRC): replace them.
     marker_names = set(aug.marker_names)
     keep = [i for i, n in enumerate(trc.names) if n not in marker_names]
@@ -80,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
     print(
         f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "
-        f"({up.upper()}-up, {trc.units})"
+        f"({up.upper()}-up, {trc.units}; {trc.rate_hz:g} Hz input, {substeps} LSTM step(s) per frame)"
         + (f", replacing {replaced} input markers of the same names" if replaced else "")
         + (f", {flagged} frames flagged (missing keypoints: NaN markers)" if flagged else "")
         + (f", shifted down {shift * 1e3:.1f} mm (feet on floor)" if args.feet_on_floor else "")

@@ -68,21 +68,19 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _triangulate_chunks(rig, uv, conf, config):
     """``uv (T, V, M, 2)``, ``conf (T, V, M)`` -> NumPy ``(p (T, M, 3), valid, reproj (T, M), used (T, M, V))``,
-    ``CHUNK_FRAMES`` frames per call (the last chunk padded, so one compiled shape serves any length)."""
+    in padded chunks of at most ``CHUNK_FRAMES`` frames (:func:`humar_jax.chunks.scan_chunks`: a
+    few compiled shapes serve any length)."""
     import numpy as np
 
+    from humar_jax.chunks import scan_chunks
     from humar_jax.triangulation import triangulate
 
-    T = uv.shape[0]
-    parts = []
-    for start in range(0, T, CHUNK_FRAMES):
-        stop = min(start + CHUNK_FRAMES, T)
-        pad = CHUNK_FRAMES - (stop - start) if T > CHUNK_FRAMES else 0
-        u = np.pad(uv[start:stop], ((0, pad), (0, 0), (0, 0), (0, 0)), constant_values=np.nan)
-        c = np.pad(conf[start:stop], ((0, pad), (0, 0), (0, 0)))
-        res = triangulate(rig, u, c, config)
-        parts.append([np.asarray(a)[: stop - start] for a in (res.p_world_m, res.valid, res.reproj_px, res.views_used)])
-    p, valid, reproj, used = (np.concatenate(a) for a in zip(*parts))
+    def kernel(_, chunk):
+        res = triangulate(rig, chunk[0], chunk[1], config)
+        return None, (res.p_world_m, res.valid, res.reproj_px, res.views_used)
+
+    _, (p, valid, reproj, used) = scan_chunks(kernel, None, (np.asarray(uv), np.asarray(conf)), CHUNK_FRAMES,
+                                              (np.nan, 0.0), min_frames=16)
     return p.astype(float), valid, reproj.astype(float), used
 
 

@@ -4,7 +4,8 @@
 names) and, if present, Halpe26 keypoints; builds the subject (``calibrate_static`` on a static
 frame range, else ``default_model(height, mass)``); solves frame 0 from scratch
 (:func:`humar_jax.ik.solve.initial_pose`) and the rest warm-started in fixed-size chunks of a jitted
-``lax.scan`` (one compile whatever the length; a progress bar between chunks).
+``lax.scan`` (:func:`humar_jax.chunks.scan_chunks`: one compile whatever the length; a progress
+bar between chunks).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.body.model import MARKER_NAMES
+from humar_jax.chunks import scan_chunks
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
 
@@ -216,43 +218,33 @@ def run_ik(
     first = int(valid_frames[0])
     tgt32 = targets.astype(np.float32)
     init = ik.initial_pose_jit(model, jnp.asarray(tgt32[first]), jnp.asarray(w), config)
-    x = init.x
-    out = {k: [] for k in ("x", "rms", "err", "conv")}
-    iterator = range(0, n_frames, CHUNK_FRAMES)
+    ones_kp = jnp.ones(len(HALPE26.names), jnp.float32)
+
+    def kernel(x, chunk):  # warm start from the previous chunk's last (real) frame
+        if keypoints is None:
+            res = ik.solve_sequence_jit(model, jnp.asarray(chunk[0]), jnp.asarray(w), x, config)
+        else:
+            res = ik.solve_sequence_jit(model, jnp.asarray(chunk[0]), jnp.asarray(w), x, config,
+                                        jnp.asarray(chunk[1]), ones_kp)
+        return res.x[-1], res
+
+    xs = (tgt32,) if keypoints is None else (tgt32, keypoints.astype(np.float32))
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_frames, unit="frame", desc="ik")
-    for start in iterator:
-        stop = min(start + CHUNK_FRAMES, n_frames)
-        chunk = np.full((CHUNK_FRAMES, len(MARKER_NAMES), 3), np.nan, np.float32)
-        chunk[: stop - start] = tgt32[start:stop]
-        if keypoints is not None:
-            kchunk = np.full((CHUNK_FRAMES, len(HALPE26.names), 3), np.nan, np.float32)
-            kchunk[: stop - start] = keypoints[start:stop]
-            res = ik.solve_sequence_jit(model, jnp.asarray(chunk), jnp.asarray(w), x, config,
-                                        jnp.asarray(kchunk), jnp.ones(len(HALPE26.names), jnp.float32))
-        else:
-            res = ik.solve_sequence_jit(model, jnp.asarray(chunk), jnp.asarray(w), x, config)
-        k = stop - start
-        x = res.x[k - 1]
-        out["x"].append(np.asarray(res.x[:k]))
-        out["rms"].append(np.asarray(res.residual_rms_m[:k]))
-        out["err"].append(np.asarray(res.marker_error_m[:k]))
-        out["conv"].append(np.asarray(res.converged[:k]))
-        if bar is not None:
-            bar.update(k)
+    _, res = scan_chunks(kernel, init.x, xs, CHUNK_FRAMES, np.nan, on_chunk=None if bar is None else bar.update)
     if bar is not None:
         bar.close()
-    xs = np.concatenate(out["x"]).astype(np.float64)
+    xs = res.x.astype(np.float64)
     return IKRun(
         time_s=np.asarray(time_s, dtype=np.float64),
         root=xs[:, :6],
         q_rad=xs[:, 6:],
-        residual_rms_m=np.concatenate(out["rms"]).astype(np.float64),
-        marker_error_m=np.concatenate(out["err"]).astype(np.float64),
-        converged=np.concatenate(out["conv"]),
+        residual_rms_m=res.residual_rms_m.astype(np.float64),
+        marker_error_m=res.marker_error_m.astype(np.float64),
+        converged=np.asarray(res.converged),
         model=model,
         markers_used=found,
         scale_factors=factors,

@@ -4,7 +4,8 @@ noisy 2D keypoints, and cached next to the dataset:
 * ``jcp_tri_m (T, 26, 3)``: triangulated Halpe-26 keypoints (:func:`humar_jax.triangulation.triangulate`,
   confidence-weighted DLT; gaps up to ``fill_max_gap_s`` interpolated as Pose2Sim does);
 * ``markers_aug_m (T, 43, 3)``: the LSTM marker augmenter's markers
-  (:func:`humar_jax.augmenter.net.augment_sequence`, causal);
+  (:func:`humar_jax.augmenter.net.augment_sequence`, causal, at the dataset's rate: ``60 / rate``
+  LSTM sub-steps per frame, see docs/augmenter.md);
 * ``ik_q_rad (T, 22)``, ``ik_root (T, 6)``, ``ik_rms_m (T,)``: inverse kinematics
   (:func:`humar_jax.ik.run.run_ik`) on the augmented markers, the model calibrated on the first
   ``static_s`` seconds (the subject stands idle before the first cue, as the paper calibrates on
@@ -33,7 +34,7 @@ from humar_jax.body.model import MARKER_NAMES
 from humar_jax.synth.rigs import per_frame_rig
 from humar_jax.errors import InputFileError
 
-DERIVED_VERSION = 1
+DERIVED_VERSION = 2  # 2: the augmenter runs at its 60 Hz training rate whatever the dataset's rate
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,8 @@ def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) ->
     jcp, valid = triangulate_trial(trial, rig, config)
     h, m = float(subject["height_m"]), float(subject["mass_kg"])
     kp_in = np.where(np.isfinite(jcp), jcp, np.nan).astype(np.float32)
-    markers = np.asarray(augment_sequence(aug, kp_in, h, m), np.float64)
     rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
+    markers = np.asarray(augment_sequence(aug, kp_in, h, m, rate_hz=rate), np.float64)  # 60 Hz LSTM steps
     n_static = max(2, int(round(config.static_s * rate)))
     # as the paper's real-time pipeline: calibrated on the first standing pose, no whole-trial rescaling
     ik = run_ik(markers, MARKER_NAMES, trial["time_s"], h, m, static=(0, n_static), rescale=False)

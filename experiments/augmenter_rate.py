@@ -1,0 +1,129 @@
+"""Marker error of the OpenCap augmenter on HUMAR-S at several input rates, with and without rate
+adaptation (``rate_hz`` -> LSTM sub-steps on causally interpolated inputs, docs/augmenter.md).
+
+For each rate, small HUMAR-S trials are generated with the synth library (same seed, so every rate
+samples the same motion: the generator synthesises it at >= 60 Hz and decimates). Keypoints are
+fed to the augmenter (a) as they are, one LSTM step per frame ("plain", the behaviour before), and
+(b) with ``rate_hz`` given ("adapted"). Inputs: the ground-truth HALPE26 keypoints from FK and the
+noisy keypoints triangulated from the trial's 2D detections. Reported per rate and mode:
+
+* ``vs model markers``: distance to the markers FK gives in the synthetic data, per marker and
+  frame (median / p95, mm). HUMAR-S markers come from the project's body model, whose marker
+  placement differs from OpenCap's, so 60 Hz native is the floor, not zero;
+* ``vs 60 Hz native``: distance to the augmenter's own output on the 60 Hz trial at the same
+  instants: the effect of the rate alone.
+
+The first ``--skip-s`` seconds (LSTM start-up from a zero state) are left out at every rate.
+Prints a table, writes ``results/augmenter_rate.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _bench import machine_info  # noqa: E402
+
+from humar_jax.augmenter import net as A  # noqa: E402
+from humar_jax.pipeline.derived import default_config as derived_config, triangulate_trial  # noqa: E402
+from humar_jax.synth import rigs  # noqa: E402
+from humar_jax.synth.render import RenderConfig, render_trial  # noqa: E402
+from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects  # noqa: E402
+
+
+def trials_at(rate_hz: float, subjects: int, duration_s: float, seed: int):
+    cfg = SessionConfig(num_subjects=subjects, trials_per_subject=1, trial_duration_s=duration_s, rate_hz=rate_hz)
+    people = sample_subjects(cfg, seed)
+    deck = deal_cue_kinds(cfg, seed)
+    render = RenderConfig()
+    rig = rigs.static_rig(render.rig)
+    out = []
+    for s, person in enumerate(people):
+        trial = render_trial(cfg, render, person, 0, deck[s, 0], seed)
+        tri, _ = triangulate_trial(trial, rig, derived_config())
+        out.append(dict(time_s=trial["time_s"], kp_gt=trial["keypoints_world_m"].astype(np.float32),
+                        kp_tri=np.where(np.isfinite(tri), tri, np.nan).astype(np.float32),
+                        markers=trial["markers_world_m"].astype(np.float64),
+                        height_m=person.height_m, mass_kg=person.mass_kg))
+    return out
+
+
+def _stats(err_m: np.ndarray) -> dict:
+    e = err_m[np.isfinite(err_m)] * 1e3
+    return {"median_mm": float(np.median(e)), "p95_mm": float(np.percentile(e, 95)), "n": int(e.size)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rates", default="10,30,60,24,40,50,120", help="input rates, Hz (60 is always added)")
+    ap.add_argument("--subjects", type=int, default=3)
+    ap.add_argument("--duration-s", type=float, default=60.0)
+    ap.add_argument("--skip-s", type=float, default=2.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="results/augmenter_rate.json")
+    args = ap.parse_args()
+    rates = sorted({60.0, *(float(r) for r in args.rates.split(","))})
+    aug = A.load_augmenter()
+    t0 = time.perf_counter()
+    data = {r: trials_at(r, args.subjects, args.duration_s, args.seed) for r in rates}
+    gen_s = time.perf_counter() - t0
+
+    def run(trial, key, rate, substeps):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", A.AugmenterRateWarning)
+            return A.augment_sequence(aug, trial[key], trial["height_m"], trial["mass_kg"], rate_hz=rate,
+                                      substeps=substeps, allow_rate_mismatch=True).astype(np.float64)
+
+    native = {key: [run(tr, key, 60.0, None) for tr in data[60.0]] for key in ("kp_gt", "kp_tri")}
+    rows = []
+    for r in rates:
+        # the same instants in the 60 Hz trial (the generator decimates one >= 60 Hz motion)
+        idx = [np.rint(tr["time_s"] * 60.0).astype(int) for tr in data[r]]
+        for key, label in (("kp_gt", "ground-truth keypoints"), ("kp_tri", "triangulated keypoints")):
+            for mode in ("plain", "adapted"):
+                k = 1 if mode == "plain" else A.plan_substeps(r, None, allow_rate_mismatch=True)
+                if mode == "adapted" and k == 1:
+                    continue  # no adaptation possible (or needed) at this rate: same as plain
+                errs, diffs = [], []
+                for tr, nat, ii in zip(data[r], native[key], idx):
+                    keep = tr["time_s"] >= args.skip_s
+                    mk = run(tr, key, r, k)
+                    ok = ii < len(nat)
+                    errs.append(np.linalg.norm(mk - tr["markers"], axis=-1)[keep])
+                    diffs.append(np.linalg.norm(mk[ok & keep] - nat[ii[ok & keep]], axis=-1))
+                    if key == "kp_gt" and r != 60.0:  # check: the same motion at every rate
+                        data_60 = data[60.0][data[r].index(tr)]
+                        gap = np.abs(tr["markers"][ok] - data_60["markers"][ii[ok]]).max()
+                        assert gap < 1e-4, f"{r} Hz trial is not a decimation of the 60 Hz one ({gap} m)"
+                eff = k * r
+                row = {"rate_hz": r, "input": label, "mode": mode, "substeps": k, "lstm_rate_hz": eff,
+                       "vs_model_markers": _stats(np.concatenate([e.ravel() for e in errs])),
+                       # the detector noise differs between rates, so only clean inputs compare
+                       "vs_60hz_native": _stats(np.concatenate([d.ravel() for d in diffs])) if key == "kp_gt" else None}
+                rows.append(row)
+
+    print(f"{'rate':>6} {'input':<24} {'mode':<8} {'k':>2} {'LSTM Hz':>7} | {'vs model markers: median':>24} {'p95':>6} | "
+          f"{'vs 60 Hz native: median':>23} {'p95':>6}  (mm)")
+    for w in rows:
+        a, b = w["vs_model_markers"], w["vs_60hz_native"]
+        native_txt = f"{b['median_mm']:>23.1f} {b['p95_mm']:>6.1f}" if b else f"{'-':>23} {'-':>6}"
+        print(f"{w['rate_hz']:>6g} {w['input']:<24} {w['mode']:<8} {w['substeps']:>2} {w['lstm_rate_hz']:>7g} | "
+              f"{a['median_mm']:>24.1f} {a['p95_mm']:>6.1f} | {native_txt}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
+        "rows": rows, "settings": vars(args), "rates_hz": rates, "generation_s": gen_s,
+        "training_rate_hz": A.TRAINING_RATE_HZ, "machine": machine_info("errors, not timings"),
+    }, indent=1) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

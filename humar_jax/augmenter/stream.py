@@ -1,0 +1,340 @@
+"""Running the augmenter: streaming state, input-rate adaptation, the jitted kernels, the public API.
+
+**Streaming.** The LSTM is causal, so :func:`init_state` + :func:`step` carry every layer's
+``(h, c)`` from frame to frame and give exactly the whole-sequence result
+(:func:`augment_sequence`). :func:`augment_windowed` reproduces OpenCap's / rt-cosmik's mode (a
+fresh network over the last ``window`` frames at every frame).
+
+**Input rate.** OpenCap's networks were trained at :data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ`
+(60 Hz): an LSTM step stands for 1/60 s. Input at another rate ``rate_hz`` runs ``k`` LSTM
+sub-steps per input frame (``k`` static, chosen by :func:`plan_substeps`: the integer that brings
+``k * rate_hz`` closest to 60 Hz, e.g. 6 at 10 Hz, 2 at 30 Hz, 2 at 25 Hz (50 Hz), 3 at 24 Hz
+(72 Hz)), fed with inputs interpolated linearly from the part's previous valid frame to the current
+one at fractions ``1/k, 2/k, ..., 1``. The last sub-step sees exactly the current frame and gives
+the frame's markers. Causal: frame ``t``'s output depends on frames ``<= t`` only. The first valid
+frame of a stream (no previous frame) is held for its ``k`` sub-steps. Where ``k * rate_hz`` stays
+more than :data:`~humar_jax.augmenter.spec.RATE_TOLERANCE` times away from 60 Hz (input above
+75 Hz, or a forced ``substeps``) the call is refused with :class:`AugmenterRateError` unless
+``allow_rate_mismatch=True``, which warns (:class:`AugmenterRateWarning`) and runs anyway.
+
+**Missing input.** A frame whose part input is not finite is flagged: that part's markers are
+NaN, its LSTM state and its previous-frame memory are held, so the next valid frame continues (and
+interpolates) from the last valid one.
+
+**Lengths.** Whole sequences run through :func:`humar_jax.chunks.scan_chunks`: a handful of
+padded chunk lengths (16, 32, ... 256 frames; padding is NaN, i.e. held state, so real frames are
+unaffected) instead of one compilation per sequence length.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from humar_jax.augmenter.spec import RATE_TOLERANCE, TRAINING_RATE_HZ
+from humar_jax.chunks import scan_chunks
+from humar_jax.conventions import world_from_yup, yup_from_world
+from humar_jax.errors import ConfigError, HumarError
+from humar_jax.precision import full_f32
+from humar_jax.skeletons import HALPE26
+from humar_jax.validate import check_subject
+
+_RHIP = HALPE26.index("RHip")
+_LHIP = HALPE26.index("LHip")
+#: Longest chunk (frames) of the sequence kernels; shorter sequences use powers of two >= 16.
+CHUNK_FRAMES = 256
+MIN_CHUNK_FRAMES = 16
+
+
+class AugmenterRateError(HumarError):
+    """The input rate cannot be brought close enough to the augmenter's training rate."""
+
+
+class AugmenterRateWarning(UserWarning):
+    """The augmenter runs far from its training rate because the caller allowed it."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Rate
+# ----------------------------------------------------------------------------------------------
+
+
+def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False,
+                  training_rate_hz: float = TRAINING_RATE_HZ) -> int:
+    """LSTM sub-steps per input frame for input at ``rate_hz`` (``None``: the training rate).
+
+    ``substeps=None`` picks ``k >= 1`` minimising ``|log(k * rate_hz / training_rate_hz)|``; an
+    integer forces it (1 = no adaptation). Refuses (:class:`AugmenterRateError`) when
+    ``k * rate_hz`` is more than ``RATE_TOLERANCE`` times away from the training rate, unless
+    ``allow_rate_mismatch`` (then an :class:`AugmenterRateWarning`).
+    """
+    rate = training_rate_hz if rate_hz is None else float(rate_hz)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ConfigError(f"the input rate must be a positive number of Hz, got {rate_hz}")
+    if substeps is None:
+        lo = max(1, math.floor(training_rate_hz / rate))
+        k = min((lo, lo + 1), key=lambda c: abs(math.log(c * rate / training_rate_hz)))
+    else:
+        k = int(substeps)
+        if k != substeps or k < 1:
+            raise ConfigError(f"substeps must be a whole number >= 1 (LSTM steps per input frame), got {substeps}")
+    factor = k * rate / training_rate_hz
+    if not 1.0 / RATE_TOLERANCE - 1e-9 <= factor <= RATE_TOLERANCE + 1e-9:
+        msg = (
+            f"the marker augmenter was trained at {training_rate_hz:g} Hz; input at {rate:g} Hz with {k} LSTM "
+            f"step(s) per frame runs it at {k * rate:g} Hz ({factor:.3g} x its training rate, more than "
+            f"{RATE_TOLERANCE:g} x away), which degrades the markers (docs/augmenter.md, 'Input rate')."
+        )
+        fix = (" Resample the input to 60 Hz (or to 60 / n Hz) first"
+               if substeps is None else " Leave substeps automatic (--substeps 0)")
+        if not allow_rate_mismatch:
+            raise AugmenterRateError(msg + fix + ", or pass allow_rate_mismatch=True (--allow-rate-mismatch) to run anyway.")
+        warnings.warn(msg, AugmenterRateWarning, stacklevel=3)
+    return k
+
+
+@partial(jax.tree_util.register_dataclass)
+@dataclass(frozen=True)
+class StreamState:
+    """Streaming state of an :class:`~humar_jax.augmenter.net.Augmenter` over ``batch`` streams.
+
+    Attributes:
+        lstm: per part ``(layers, 2, *batch, hidden)``; ``[l, 0]`` layer ``l``'s ``h``, ``[l, 1]`` its ``c``.
+        x_prev: per part ``(*batch, 3F + 2)``, the last valid z-scored input (NaN: none yet), the
+            start of the next frame's interpolation; ``None`` when ``substeps == 1``.
+        rate_hz: input frame rate (static: it decides ``substeps``).
+        substeps: LSTM steps per input frame (static).
+    """
+
+    lstm: tuple
+    x_prev: tuple | None
+    rate_hz: float = field(default=TRAINING_RATE_HZ, metadata=dict(static=True))
+    substeps: int = field(default=1, metadata=dict(static=True))
+
+
+def init_state(aug, batch_shape: tuple[int, ...] = (), rate_hz: float | None = None, substeps: int | None = None,
+               allow_rate_mismatch: bool = False) -> StreamState:
+    """Zero state for ``batch_shape`` streams of input at ``rate_hz`` (``None``: the training rate,
+    60 Hz). ``substeps``/``allow_rate_mismatch``: see :func:`plan_substeps`."""
+    k = plan_substeps(rate_hz, substeps, allow_rate_mismatch)
+    batch_shape = tuple(batch_shape)
+    lstm = tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
+    x_prev = None
+    if k > 1:
+        x_prev = tuple(jnp.full((*batch_shape, p.mean.shape[-1]), jnp.nan, jnp.float32) for p in aug.parts)
+    rate = TRAINING_RATE_HZ if rate_hz is None else float(rate_hz)
+    return StreamState(lstm=lstm, x_prev=x_prev, rate_hz=rate, substeps=k)
+
+
+# ----------------------------------------------------------------------------------------------
+# Kernels
+# ----------------------------------------------------------------------------------------------
+
+
+def _features(part, kp_model_m: jax.Array, mid_m: jax.Array, height_m, mass_kg):
+    """``(..., 26, 3)`` model-frame keypoints -> z-scored input ``(..., 3F + 2)``."""
+    idx = np.asarray(HALPE26.indices(part.feature_names))
+    rel = (kp_model_m[..., idx, :] - mid_m[..., None, :]) / height_m[..., None, None]
+    batch = rel.shape[:-2]
+    x = jnp.concatenate(
+        [
+            rel.reshape(*batch, 3 * len(idx)),
+            jnp.broadcast_to(height_m, batch)[..., None],
+            jnp.broadcast_to(mass_kg, batch)[..., None],
+        ],
+        axis=-1,
+    )
+    return (x - part.mean) / part.std
+
+
+def _lstm(part, packed, x):
+    """One LSTM step of ``part`` on the packed state ``(L, 2, ..., H)``: ``-> (packed, y (..., 3R))``."""
+    carry = tuple((packed[i, 0], packed[i, 1]) for i in range(part.num_layers))
+    new_carry, y = part.net.apply({"params": part.params}, carry, x)
+    return jnp.stack([jnp.stack(hc) for hc in new_carry]), y
+
+
+def _part_step(part, packed, x_prev, substeps: int, kp_model_m, mid_m, height_m, mass_kg):
+    """One input frame of one part: ``substeps`` LSTM steps (see the module docstring).
+
+    Returns ``(packed, x_prev, markers_model_m (..., R, 3), valid (...,))``. The LSTM state is one
+    array per part rather than 2L small ones: fewer buffers per call (about 20 us per frame on CPU).
+    """
+    x = _features(part, kp_model_m, mid_m, height_m, mass_kg)
+    valid = jnp.all(jnp.isfinite(x), axis=-1)
+    x_safe = jnp.where(valid[..., None], x, 0.0)
+    if substeps == 1:
+        new_packed, y = _lstm(part, packed, x_safe)
+    else:
+        start = jnp.where(jnp.all(jnp.isfinite(x_prev), axis=-1, keepdims=True), x_prev, x_safe)
+        frac = jnp.arange(1, substeps + 1, dtype=x_safe.dtype) / substeps  # last one exactly 1
+
+        def sub(p, a):
+            return _lstm(part, p, (1.0 - a) * start + a * x_safe)  # a = 1: exactly x_safe
+
+        new_packed, ys = jax.lax.scan(sub, packed, frac)
+        y = ys[-1]
+        x_prev = jnp.where(valid[..., None], x_safe, x_prev)
+    new_packed = jnp.where(valid[..., None], new_packed, packed)
+    y = y.reshape(*y.shape[:-1], len(part.response_names), 3)
+    markers = y * height_m[..., None, None] + mid_m[..., None, :]
+    markers = jnp.where(valid[..., None, None], markers, jnp.nan)
+    return new_packed, x_prev, markers, valid
+
+
+@full_f32
+def _step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
+    """All parts, one frame: ``(state, (..., 26, 3)) -> (state, (..., M, 3), valid (..., P))``."""
+    dtype = jnp.float32
+    kp_world_m = jnp.asarray(kp_world_m, dtype)
+    batch = kp_world_m.shape[:-2]
+    height_m = jnp.broadcast_to(jnp.asarray(height_m, dtype), batch)
+    mass_kg = jnp.broadcast_to(jnp.asarray(mass_kg, dtype), batch)
+    kp = yup_from_world(kp_world_m)
+    mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
+    prevs = state.x_prev if state.x_prev is not None else (None,) * len(aug.parts)
+    lstm, x_prev, outs, flags = [], [], [], []
+    for part, packed, prev in zip(aug.parts, state.lstm, prevs):
+        c, xp, m, v = _part_step(part, packed, prev, state.substeps, kp, mid, height_m, mass_kg)
+        lstm.append(c)
+        x_prev.append(xp)
+        outs.append(m)
+        flags.append(v)
+    new = StreamState(tuple(lstm), tuple(x_prev) if state.x_prev is not None else None, state.rate_hz, state.substeps)
+    return new, world_from_yup(jnp.concatenate(outs, axis=-2)), jnp.stack(flags, axis=-1)
+
+
+@jax.jit
+def _step_jit(aug, state, kp_world_m, height_m, mass_kg):
+    return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)
+
+
+def _scan_kernel(aug, state, kp_tm, height_m, mass_kg):
+    """Time-major ``(T, ..., 26, 3)`` -> ``(state, (markers (T, ..., M, 3), valid (T, ..., P)))``."""
+
+    def body(s, kp):
+        s, m, f = _step_kernel(aug, s, kp, height_m, mass_kg)
+        return s, (m, f)
+
+    return jax.lax.scan(body, state, kp_tm)
+
+
+_chunk_jit = jax.jit(_scan_kernel)
+
+
+@jax.jit
+def _window_chunk_jit(aug, state, windows_tm, height_m, mass_kg):
+    """``windows_tm (W, C, 26, 3)``: C windows of W frames, each from the fresh ``state`` (batch C);
+    returns ``(state, (markers (C, M, 3), valid (C, P)))`` of every window's last frame."""
+    _, (m, f) = _scan_kernel(aug, state, windows_tm, height_m, mass_kg)
+    return state, (m[-1], f[-1])
+
+
+def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
+    """Benchmark helper (whole sequence at the training rate, time axis ``-3``, one compile per
+    length): ``-> (state, markers (..., T, M, 3), valid (..., T, P))``."""
+    kp = jnp.asarray(kp_seq_world_m, jnp.float32)
+    state, (m, f) = _chunk_jit(aug, init_state(aug, kp.shape[:-3]), jnp.moveaxis(kp, -3, 0), height_m, mass_kg)
+    return state, jnp.moveaxis(m, 0, -3), jnp.moveaxis(f, 0, -2)
+
+
+# ----------------------------------------------------------------------------------------------
+# Public API
+# ----------------------------------------------------------------------------------------------
+
+
+def _check_kp(kp, lead: int) -> None:
+    shape = np.shape(kp)
+    if len(shape) < 2 + lead or shape[-2:] != (HALPE26.size, 3):
+        raise ValueError(f"keypoints must be (..., {'T, ' if lead else ''}{HALPE26.size}, 3) HALPE26 order, got {shape}")
+
+
+def _subject_arrays(height_m, mass_kg):
+    check_subject(height_m, mass_kg)
+    return jnp.asarray(height_m, jnp.float32), jnp.asarray(mass_kg, jnp.float32)
+
+
+def step_flagged(aug, state: StreamState, keypoints_world_m, height_m, mass_kg):
+    """One streaming frame, with validity flags.
+
+    Args:
+        state: from :func:`init_state` (which fixes the input rate) or a previous step.
+        keypoints_world_m: ``(..., 26, 3)`` HALPE26 order, world Z-up metres (NaN = missing).
+        height_m, mass_kg: scalars or ``(...)`` per stream.
+    Returns:
+        ``(state, markers_world_m (..., 43, 3), valid (..., P))``: ``valid[..., p]`` is False where
+        part ``p`` (0 lower, 1 upper) lacked a finite input this frame; its markers are then NaN
+        and its state was held.
+    """
+    _check_kp(keypoints_world_m, 0)
+    if not isinstance(state, StreamState):
+        raise TypeError("state must come from augmenter.init_state(aug, batch_shape, rate_hz=...)")
+    check_subject(height_m, mass_kg)
+    return _step_jit(aug, state, keypoints_world_m, height_m, mass_kg)
+
+
+def step(aug, state: StreamState, keypoints_world_m, height_m, mass_kg):
+    """One streaming frame: ``(state, keypoints (..., 26, 3)) -> (state, markers_world_m (..., 43, 3))``.
+
+    Markers are in ``aug.marker_names`` order (``AUGMENTED_MARKERS`` for the installed model). The
+    input rate is the state's (:func:`init_state`). See :func:`step_flagged` for validity flags.
+    """
+    state, markers, _ = step_flagged(aug, state, keypoints_world_m, height_m, mass_kg)
+    return state, markers
+
+
+def augment_sequence(aug, keypoints_world_m, height_m, mass_kg, return_valid: bool = False, *,
+                     rate_hz: float | None = None, substeps: int | None = None, allow_rate_mismatch: bool = False):
+    """Whole sequence ``(..., T, 26, 3)`` at ``rate_hz`` -> markers ``(..., T, 43, 3)`` (NumPy),
+    from a zero state; equal to streaming :func:`step` frame by frame. ``rate_hz=None`` means the
+    training rate (60 Hz); ``substeps``/``allow_rate_mismatch``: see :func:`plan_substeps`."""
+    _check_kp(keypoints_world_m, 1)
+    h, m = _subject_arrays(height_m, mass_kg)
+    kp = np.asarray(keypoints_world_m, np.float32)
+    state = init_state(aug, kp.shape[:-3], rate_hz, substeps, allow_rate_mismatch)
+    _, (mk, valid) = scan_chunks(lambda s, x: _chunk_jit(aug, s, x, h, m), state, np.moveaxis(kp, -3, 0),
+                                 CHUNK_FRAMES, np.nan, MIN_CHUNK_FRAMES)
+    if mk is None:  # T = 0
+        mk = np.zeros((0, *kp.shape[:-3], len(aug.marker_names), 3), np.float32)
+        valid = np.zeros((0, *kp.shape[:-3], len(aug.parts)), bool)
+    markers, valid = np.moveaxis(mk, 0, -3), np.moveaxis(valid, 0, -2)
+    return (markers, valid) if return_valid else markers
+
+
+def augment_windowed(aug, keypoints_world_m, height_m, mass_kg, window: int = 30, *, rate_hz: float | None = None,
+                     substeps: int | None = None, allow_rate_mismatch: bool = False):
+    """OpenCap / rt-cosmik mode: frame ``t``'s markers from a fresh run over frames ``t-window+1 .. t``.
+
+    ``keypoints_world_m (T, 26, 3)`` at ``rate_hz`` -> ``(T, 43, 3)`` (NumPy); the first
+    ``window - 1`` frames use the frames available. Costs ``window x substeps`` LSTM steps per
+    frame instead of ``substeps``.
+    """
+    _check_kp(keypoints_world_m, 1)
+    if np.ndim(keypoints_world_m) != 3:
+        raise ValueError("augment_windowed takes one sequence (T, 26, 3)")
+    if window < 1:
+        raise ValueError(f"window must be >= 1 frame, got {window}")
+    h, m = _subject_arrays(height_m, mass_kg)
+    kp = np.asarray(keypoints_world_m, np.float32)
+    k = plan_substeps(rate_hz, substeps, allow_rate_mismatch)
+    padded = np.concatenate([np.full((window - 1, *kp.shape[1:]), np.nan, np.float32), kp])
+    # (T, 26, 3, W) view, then (T, W, 26, 3): window t ends at frame t; chunks copy only themselves
+    windows = np.moveaxis(np.lib.stride_tricks.sliding_window_view(padded, window, axis=0), -1, 1)
+    states: dict[int, StreamState] = {}
+
+    def kernel(_, w):  # w (C, W, 26, 3); a fresh zero state per chunk length
+        c = w.shape[0]
+        if c not in states:
+            states[c] = init_state(aug, (c,), rate_hz, k, allow_rate_mismatch=True)
+        return None, _window_chunk_jit(aug, states[c], np.moveaxis(w, 1, 0), h, m)[1]
+
+    _, out = scan_chunks(kernel, None, windows, CHUNK_FRAMES, np.nan, MIN_CHUNK_FRAMES)
+    if out is None:
+        return np.zeros((0, len(aug.marker_names), 3), np.float32)
+    return out[0]
