@@ -11,7 +11,10 @@ noisy keypoints triangulated from the trial's 2D detections. Reported per rate a
   frame (median / p95, mm). HUMAR-S markers come from the project's body model, whose marker
   placement differs from OpenCap's, so 60 Hz native is the floor, not zero;
 * ``vs 60 Hz native``: distance to the augmenter's own output on the 60 Hz trial at the same
-  instants: the effect of the rate alone.
+  instants: the effect of the rate alone. Only for rates ``60 / n`` (10, 30 Hz): the generator
+  synthesises other rates at another internal rate (24 Hz at 72 Hz, 40 at 80, 50 at 100, 120 at
+  120), which samples a slightly different motion (metres apart at times), so there the trials are
+  comparable in distribution (vs model markers) but not frame by frame.
 
 The first ``--skip-s`` seconds (LSTM start-up from a zero state) are left out at every rate.
 Prints a table, writes ``results/augmenter_rate.json``.
@@ -105,8 +108,10 @@ def main() -> None:
                 eff = k * r
                 row = {"rate_hz": r, "input": label, "mode": mode, "substeps": k, "lstm_rate_hz": eff, "motion_gap_vs_60hz_m": gap_m,
                        "vs_model_markers": _stats(np.concatenate([e.ravel() for e in errs])),
-                       # the detector noise differs between rates, so only clean inputs compare
-                       "vs_60hz_native": _stats(np.concatenate([d.ravel() for d in diffs])) if key == "kp_gt" else None}
+                       # only where the trial samples the 60 Hz trial's motion (rates whose synthesis runs
+                       # at 60 Hz: 60 / n), and only for clean inputs (the detector noise differs per rate)
+                       "vs_60hz_native": (_stats(np.concatenate([d.ravel() for d in diffs]))
+                                          if key == "kp_gt" and gap_m < 1e-4 else None)}
                 rows.append(row)
 
     print(f"{'rate':>6} {'input':<24} {'mode':<8} {'k':>2} {'LSTM Hz':>7} | {'vs model markers: median':>24} {'p95':>6} | "

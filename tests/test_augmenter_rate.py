@@ -40,7 +40,7 @@ def interpolated_60hz(kp: np.ndarray, k: int) -> np.ndarray:
 
 def test_plan_substeps_brings_the_lstm_near_60_hz():
     assert A.TRAINING_RATE_HZ == 60.0
-    expected = {10: 6, 12: 5, 15: 4, 20: 3, 24: 3, 25: 2, 30: 2, 50: 1, 60: 1, 70: 1}
+    expected = {10: 6, 12: 5, 15: 4, 20: 3, 24: 3, 25: 2, 30: 2, 40: 2, 45: 2, 50: 1, 60: 1, 70: 1, 120: 1}
     assert {r: A.plan_substeps(r) for r in expected} == expected
     assert A.plan_substeps(None) == 1
 
@@ -101,17 +101,17 @@ def test_adapted_step_is_causal(aug, demo):
 
 def test_far_rates_are_refused_unless_allowed(aug, demo, shared_data, augmenter_weights, tmp_path, capsys):
     kp = demo[1][:10]
-    for kwargs in ({"rate_hz": 120.0}, {"rate_hz": 10.0, "substeps": 1}, {"rate_hz": 40.0, "substeps": 5}):
+    for kwargs in ({"rate_hz": 240.0}, {"rate_hz": 10.0, "substeps": 1}, {"rate_hz": 40.0, "substeps": 5}):
         with pytest.raises(HumarError, match="allow_rate_mismatch"):
             A.augment_sequence(aug, kp, H, M, **kwargs)
         with pytest.raises(A.AugmenterRateError):
             A.init_state(aug, **kwargs)
-    with pytest.warns(A.AugmenterRateWarning, match="120 Hz"):
-        out = A.augment_sequence(aug, kp, H, M, rate_hz=120.0, allow_rate_mismatch=True)
+    with pytest.warns(A.AugmenterRateWarning, match="240 Hz"):
+        out = A.augment_sequence(aug, kp, H, M, rate_hz=240.0, allow_rate_mismatch=True)
     np.testing.assert_array_equal(out, A.augment_sequence(aug, kp, H, M))  # k = 1: the plain run
     # the CLI takes the rate from the TRC's DataRate
     trc, p, _ = read_trc_world(require(shared_data / f"{DEMO}.trc"))
-    fast = write_trc(tmp_path / "fast.trc", trc.names, p[:20], 120.0)
+    fast = write_trc(tmp_path / "fast.trc", trc.names, p[:20], 240.0)
     slow = write_trc(tmp_path / "slow.trc", trc.names, p[::3][:16], 10.0)
     out = tmp_path / "out.trc"
     base = ["augment", "--height", str(H), "--mass", str(M), "--out", str(out), "--weights", str(augmenter_weights)]

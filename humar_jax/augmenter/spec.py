@@ -47,7 +47,9 @@ PART_SPECS: dict[str, tuple[tuple[str, ...], tuple[str, ...], int]] = {
 #: TRCs are 60 Hz. OpenCap itself runs the augmenter at the video's rate, 60 Hz unless a session
 #: says otherwise (opencap-core ``utils.py``: "If not, set to 60"). See docs/augmenter.md.
 TRAINING_RATE_HZ = 60.0
-#: Largest factor (either way) between the rate the LSTM effectively runs at (input rate x LSTM
-#: steps per frame) and :data:`TRAINING_RATE_HZ` accepted without ``allow_rate_mismatch``; set
-#: from ``experiments/augmenter_rate.py`` (docs/augmenter.md, "Input rate").
-RATE_TOLERANCE = 1.25
+#: Accepted range, without ``allow_rate_mismatch``, of the factor between the rate the LSTM
+#: effectively runs at (input rate x LSTM steps per frame) and :data:`TRAINING_RATE_HZ`. Asymmetric,
+#: as measured on HUMAR-S (``experiments/augmenter_rate.py``, docs/augmenter.md "Input rate"): a
+#: slower LSTM clock (motion looks faster than in training) raised the p95 marker error by 7 mm at
+#: 0.5x and 41 mm at 1/6x, while 1.2-2x (motion looks slower) changed it by under 1 mm.
+RATE_FACTOR_RANGE = (0.8, 2.0)

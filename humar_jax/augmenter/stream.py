@@ -9,12 +9,13 @@ fresh network over the last ``window`` frames at every frame).
 (60 Hz): an LSTM step stands for 1/60 s. Input at another rate ``rate_hz`` runs ``k`` LSTM
 sub-steps per input frame (``k`` static, chosen by :func:`plan_substeps`: the integer that brings
 ``k * rate_hz`` closest to 60 Hz, e.g. 6 at 10 Hz, 2 at 30 Hz, 2 at 25 Hz (50 Hz), 3 at 24 Hz
-(72 Hz)), fed with inputs interpolated linearly from the part's previous valid frame to the current
-one at fractions ``1/k, 2/k, ..., 1``. The last sub-step sees exactly the current frame and gives
-the frame's markers. Causal: frame ``t``'s output depends on frames ``<= t`` only. The first valid
-frame of a stream (no previous frame) is held for its ``k`` sub-steps. Where ``k * rate_hz`` stays
-more than :data:`~humar_jax.augmenter.spec.RATE_TOLERANCE` times away from 60 Hz (input above
-75 Hz, or a forced ``substeps``) the call is refused with :class:`AugmenterRateError` unless
+(72 Hz), 2 at 40 Hz (80 Hz)), fed with inputs interpolated linearly from the part's previous valid
+frame to the current one at fractions ``1/k, 2/k, ..., 1``. The last sub-step sees exactly the
+current frame and gives the frame's markers. Causal: frame ``t``'s output depends on frames
+``<= t`` only. The first valid frame of a stream (no previous frame) is held for its ``k``
+sub-steps. Where ``k * rate_hz / 60`` falls outside
+:data:`~humar_jax.augmenter.spec.RATE_FACTOR_RANGE` (0.8-2: input above 120 Hz, or a forced
+``substeps``) the call is refused with :class:`AugmenterRateError` unless
 ``allow_rate_mismatch=True``, which warns (:class:`AugmenterRateWarning`) and runs anyway.
 
 **Missing input.** A frame whose part input is not finite is flagged: that part's markers are
@@ -37,7 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax.augmenter.spec import RATE_TOLERANCE, TRAINING_RATE_HZ
+from humar_jax.augmenter.spec import RATE_FACTOR_RANGE, TRAINING_RATE_HZ
 from humar_jax.chunks import scan_chunks
 from humar_jax.conventions import world_from_yup, yup_from_world
 from humar_jax.errors import ConfigError, HumarError
@@ -69,29 +70,36 @@ def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate
                   training_rate_hz: float = TRAINING_RATE_HZ) -> int:
     """LSTM sub-steps per input frame for input at ``rate_hz`` (``None``: the training rate).
 
-    ``substeps=None`` picks ``k >= 1`` minimising ``|log(k * rate_hz / training_rate_hz)|``; an
-    integer forces it (1 = no adaptation). Refuses (:class:`AugmenterRateError`) when
-    ``k * rate_hz`` is more than ``RATE_TOLERANCE`` times away from the training rate, unless
+    ``substeps=None`` picks the ``k >= 1`` minimising ``|log(k * rate_hz / training_rate_hz)|``
+    among those whose factor ``k * rate_hz / training_rate_hz`` lies in ``RATE_FACTOR_RANGE``
+    (among all when none does); an integer forces ``k`` (1 = no adaptation). Refuses
+    (:class:`AugmenterRateError`) when the factor is outside ``RATE_FACTOR_RANGE``, unless
     ``allow_rate_mismatch`` (then an :class:`AugmenterRateWarning`).
     """
     rate = training_rate_hz if rate_hz is None else float(rate_hz)
     if not (math.isfinite(rate) and rate > 0):
         raise ConfigError(f"the input rate must be a positive number of Hz, got {rate_hz}")
+    lo_f, hi_f = RATE_FACTOR_RANGE
+
+    def inside(c):
+        return lo_f - 1e-9 <= c * rate / training_rate_hz <= hi_f + 1e-9
+
     if substeps is None:
         lo = max(1, math.floor(training_rate_hz / rate))
-        k = min((lo, lo + 1), key=lambda c: abs(math.log(c * rate / training_rate_hz)))
+        cands = [c for c in (lo, lo + 1) if inside(c)] or [lo, lo + 1]
+        k = min(cands, key=lambda c: abs(math.log(c * rate / training_rate_hz)))
     else:
         k = int(substeps)
         if k != substeps or k < 1:
             raise ConfigError(f"substeps must be a whole number >= 1 (LSTM steps per input frame), got {substeps}")
-    factor = k * rate / training_rate_hz
-    if not 1.0 / RATE_TOLERANCE - 1e-9 <= factor <= RATE_TOLERANCE + 1e-9:
+    if not inside(k):
+        factor = k * rate / training_rate_hz
         msg = (
             f"the marker augmenter was trained at {training_rate_hz:g} Hz; input at {rate:g} Hz with {k} LSTM "
-            f"step(s) per frame runs it at {k * rate:g} Hz ({factor:.3g} x its training rate, more than "
-            f"{RATE_TOLERANCE:g} x away), which degrades the markers (docs/augmenter.md, 'Input rate')."
+            f"step(s) per frame runs it at {k * rate:g} Hz ({factor:.3g} x its training rate, outside "
+            f"{lo_f:g}-{hi_f:g} x), which degrades the markers (docs/augmenter.md, 'Input rate')."
         )
-        fix = (" Resample the input to 60 Hz (or to 60 / n Hz) first"
+        fix = (f" Resample the input to {training_rate_hz:g} Hz first"
                if substeps is None else " Leave substeps automatic (--substeps 0)")
         if not allow_rate_mismatch:
             raise AugmenterRateError(msg + fix + ", or pass allow_rate_mismatch=True (--allow-rate-mismatch) to run anyway.")
