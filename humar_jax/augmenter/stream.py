@@ -131,13 +131,16 @@ def init_state(aug, batch_shape: tuple[int, ...] = (), rate_hz: float | None = N
     """Zero state for ``batch_shape`` streams of input at ``rate_hz`` (``None``: the training rate,
     60 Hz). ``substeps``/``allow_rate_mismatch``: see :func:`plan_substeps`."""
     k = plan_substeps(rate_hz, substeps, allow_rate_mismatch)
-    batch_shape = tuple(batch_shape)
+    return _zero_state(aug, tuple(batch_shape), TRAINING_RATE_HZ if rate_hz is None else float(rate_hz), k)
+
+
+def _zero_state(aug, batch_shape: tuple[int, ...], rate_hz: float, substeps: int) -> StreamState:
+    """:func:`init_state` without the rate check (also traced inside kernels)."""
     lstm = tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
     x_prev = None
-    if k > 1:
+    if substeps > 1:
         x_prev = tuple(jnp.full((*batch_shape, p.mean.shape[-1]), jnp.nan, jnp.float32) for p in aug.parts)
-    rate = TRAINING_RATE_HZ if rate_hz is None else float(rate_hz)
-    return StreamState(lstm=lstm, x_prev=x_prev, rate_hz=rate, substeps=k)
+    return StreamState(lstm=lstm, x_prev=x_prev, rate_hz=rate_hz, substeps=substeps)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -236,12 +239,13 @@ def _scan_kernel(aug, state, kp_tm, height_m, mass_kg):
 _chunk_jit = jax.jit(_scan_kernel)
 
 
-@jax.jit
-def _window_chunk_jit(aug, state, windows_tm, height_m, mass_kg):
-    """``windows_tm (W, C, 26, 3)``: C windows of W frames, each from the fresh ``state`` (batch C);
-    returns ``(state, (markers (C, M, 3), valid (C, P)))`` of every window's last frame."""
+@partial(jax.jit, static_argnames=("rate_hz", "substeps"))
+def _window_chunk_jit(aug, windows_tm, height_m, mass_kg, rate_hz: float, substeps: int):
+    """``windows_tm (W, C, 26, 3)``: C windows of W frames, each from a zero state; returns
+    ``(markers (C, M, 3), valid (C, P))`` of every window's last frame."""
+    state = _zero_state(aug, windows_tm.shape[1:2], rate_hz, substeps)
     _, (m, f) = _scan_kernel(aug, state, windows_tm, height_m, mass_kg)
-    return state, (m[-1], f[-1])
+    return m[-1], f[-1]
 
 
 def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
@@ -334,13 +338,10 @@ def augment_windowed(aug, keypoints_world_m, height_m, mass_kg, window: int = 30
     padded = np.concatenate([np.full((window - 1, *kp.shape[1:]), np.nan, np.float32), kp])
     # (T, 26, 3, W) view, then (T, W, 26, 3): window t ends at frame t; chunks copy only themselves
     windows = np.moveaxis(np.lib.stride_tricks.sliding_window_view(padded, window, axis=0), -1, 1)
-    states: dict[int, StreamState] = {}
+    rate = TRAINING_RATE_HZ if rate_hz is None else float(rate_hz)
 
-    def kernel(_, w):  # w (C, W, 26, 3); a fresh zero state per chunk length
-        c = w.shape[0]
-        if c not in states:
-            states[c] = init_state(aug, (c,), rate_hz, k, allow_rate_mismatch=True)
-        return None, _window_chunk_jit(aug, states[c], np.moveaxis(w, 1, 0), h, m)[1]
+    def kernel(_, w):  # w (C, W, 26, 3)
+        return None, _window_chunk_jit(aug, np.moveaxis(w, 1, 0), h, m, rate_hz=rate, substeps=k)
 
     _, out = scan_chunks(kernel, None, windows, CHUNK_FRAMES, np.nan, MIN_CHUNK_FRAMES)
     if out is None:
