@@ -4,7 +4,7 @@ adaptation (``rate_hz`` -> LSTM sub-steps on causally interpolated inputs, docs/
 For each rate, small HUMAR-S trials are generated with the synth library (same seed, so every rate
 samples the same motion: the generator synthesises it at >= 60 Hz and decimates). Keypoints are
 fed to the augmenter (a) as they are, one LSTM step per frame ("plain", the behaviour before), and
-(b) with ``rate_hz`` given ("adapted"). Inputs: the ground-truth HALPE26 keypoints from FK and the
+(b) with ``rate_hz`` given ("adapted": sub-steps below 60 Hz, a stride above 100 Hz). Inputs: the ground-truth HALPE26 keypoints from FK and the
 noisy keypoints triangulated from the trial's 2D detections. Reported per rate and mode:
 
 * ``vs model markers``: distance to the markers FK gives in the synthetic data, per marker and
@@ -96,17 +96,17 @@ def main() -> None:
                     for tr, n60, ii, ok in zip(data[r], data[60.0], idx, on_grid))
         for key, label in (("kp_gt", "ground-truth keypoints"), ("kp_tri", "triangulated keypoints")):
             for mode in ("plain", "adapted"):
-                k = 1 if mode == "plain" else A.plan_substeps(r, None, allow_rate_mismatch=True)
-                if mode == "adapted" and k == 1:
-                    continue  # no adaptation possible (or needed) at this rate: same as plain
+                k, stride = (1, 1) if mode == "plain" else A.plan_rate(r, None, allow_rate_mismatch=True)
+                if mode == "adapted" and (k, stride) == (1, 1):
+                    continue  # no adaptation needed at this rate: same as plain
                 errs, diffs = [], []
                 for tr, nat, ii, ok in zip(data[r], native[key], idx, on_grid):
                     keep = tr["time_s"] >= args.skip_s
-                    mk = run(tr, key, r, k)
+                    mk = run(tr, key, r, 1 if mode == "plain" else None)
                     errs.append(np.linalg.norm(mk - tr["markers"], axis=-1)[keep])
                     diffs.append(np.linalg.norm(mk[ok & keep] - nat[ii[ok & keep]], axis=-1))
-                eff = k * r
-                row = {"rate_hz": r, "input": label, "mode": mode, "substeps": k, "lstm_rate_hz": eff, "motion_gap_vs_60hz_m": gap_m,
+                eff = k * r / stride
+                row = {"rate_hz": r, "input": label, "mode": mode, "substeps": k, "stride": stride, "lstm_rate_hz": eff, "motion_gap_vs_60hz_m": gap_m,
                        "vs_model_markers": _stats(np.concatenate([e.ravel() for e in errs])),
                        # only where the trial samples the 60 Hz trial's motion (rates whose synthesis runs
                        # at 60 Hz: 60 / n), and only for clean inputs (the detector noise differs per rate)
@@ -114,12 +114,13 @@ def main() -> None:
                                           if key == "kp_gt" and gap_m < 1e-4 else None)}
                 rows.append(row)
 
-    print(f"{'rate':>6} {'input':<24} {'mode':<8} {'k':>2} {'LSTM Hz':>7} | {'vs model markers: median':>24} {'p95':>6} | "
+    print(f"{'rate':>6} {'input':<24} {'mode':<8} {'k/n':>4} {'LSTM Hz':>7} | {'vs model markers: median':>24} {'p95':>6} | "
           f"{'vs 60 Hz native: median':>23} {'p95':>6}  (mm)")
     for w in rows:
         a, b = w["vs_model_markers"], w["vs_60hz_native"]
         native_txt = f"{b['median_mm']:>23.1f} {b['p95_mm']:>6.1f}" if b else f"{'-':>23} {'-':>6}"
-        print(f"{w['rate_hz']:>6g} {w['input']:<24} {w['mode']:<8} {w['substeps']:>2} {w['lstm_rate_hz']:>7g} | "
+        kn = f"{w['substeps']}" if w["stride"] == 1 else f"1/{w['stride']}"
+        print(f"{w['rate_hz']:>6g} {w['input']:<24} {w['mode']:<8} {kn:>4} {w['lstm_rate_hz']:>7g} | "
               f"{a['median_mm']:>24.1f} {a['p95_mm']:>6.1f} | {native_txt}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

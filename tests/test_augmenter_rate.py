@@ -40,9 +40,10 @@ def interpolated_60hz(kp: np.ndarray, k: int) -> np.ndarray:
 
 def test_plan_substeps_brings_the_lstm_near_60_hz():
     assert A.TRAINING_RATE_HZ == 60.0
-    expected = {10: 6, 12: 5, 15: 4, 20: 3, 24: 3, 25: 2, 30: 2, 40: 2, 45: 2, 50: 1, 60: 1, 70: 1, 120: 1}
+    expected = {10: 6, 12: 5, 15: 4, 20: 3, 24: 3, 25: 2, 30: 2, 40: 2, 45: 2, 50: 1, 60: 1, 70: 1, 90: 1}
     assert {r: A.plan_substeps(r) for r in expected} == expected
-    assert A.plan_substeps(None) == 1
+    assert A.plan_rate(None) == (1, 1) and A.plan_rate(60.0) == (1, 1)
+    assert {r: A.plan_rate(r) for r in (100, 120, 150, 240)} == {100: (1, 2), 120: (1, 2), 150: (1, 3), 240: (1, 4)}
 
 
 def test_60_hz_is_the_plain_step_exactly(aug, demo):
@@ -101,13 +102,13 @@ def test_adapted_step_is_causal(aug, demo):
 
 def test_far_rates_are_refused_unless_allowed(aug, demo, shared_data, augmenter_weights, tmp_path, capsys):
     kp = demo[1][:10]
-    for kwargs in ({"rate_hz": 240.0}, {"rate_hz": 10.0, "substeps": 1}, {"rate_hz": 40.0, "substeps": 5}):
+    for kwargs in ({"rate_hz": 240.0, "substeps": 1}, {"rate_hz": 10.0, "substeps": 1}, {"rate_hz": 40.0, "substeps": 5}):
         with pytest.raises(HumarError, match="allow_rate_mismatch"):
             A.augment_sequence(aug, kp, H, M, **kwargs)
         with pytest.raises(A.AugmenterRateError):
             A.init_state(aug, **kwargs)
     with pytest.warns(A.AugmenterRateWarning, match="240 Hz"):
-        out = A.augment_sequence(aug, kp, H, M, rate_hz=240.0, allow_rate_mismatch=True)
+        out = A.augment_sequence(aug, kp, H, M, rate_hz=240.0, substeps=1, allow_rate_mismatch=True)
     np.testing.assert_array_equal(out, A.augment_sequence(aug, kp, H, M))  # k = 1: the plain run
     # the CLI takes the rate from the TRC's DataRate
     trc, p, _ = read_trc_world(require(shared_data / f"{DEMO}.trc"))
@@ -115,14 +116,34 @@ def test_far_rates_are_refused_unless_allowed(aug, demo, shared_data, augmenter_
     slow = write_trc(tmp_path / "slow.trc", trc.names, p[::3][:16], 10.0)
     out = tmp_path / "out.trc"
     base = ["augment", "--height", str(H), "--mass", str(M), "--out", str(out), "--weights", str(augmenter_weights)]
-    assert cli_main([*base, "--trc", str(fast)]) == 2
+    assert cli_main([*base, "--trc", str(fast), "--substeps", "1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and "--allow-rate-mismatch" in err and not out.exists()
     with pytest.warns(A.AugmenterRateWarning):
-        assert cli_main([*base, "--trc", str(fast), "--allow-rate-mismatch"]) == 0
+        assert cli_main([*base, "--trc", str(fast), "--substeps", "1", "--allow-rate-mismatch"]) == 0
+    assert cli_main([*base, "--trc", str(fast)]) == 0
+    assert "1 LSTM step per 4 frames" in capsys.readouterr().out
     assert cli_main([*base, "--trc", str(slow)]) == 0
     assert "6 LSTM step(s) per frame" in capsys.readouterr().out
     _, pw, _ = read_trc_world(out)
     expected = A.augment_sequence(aug, demo[1][::3][:16], H, M, rate_hz=10.0)
     np.testing.assert_allclose(pw[:, -43:], expected, atol=1e-5, rtol=0)
     assert cli_main([*base, "--trc", str(slow), "--substeps", "1"]) == 2  # forced: 10 Hz LSTM
+
+
+def test_fast_input_commits_every_nth_frame_and_peeks_in_between(aug, demo):
+    """240 Hz: one LSTM step kept every 4 frames; frame i's output is one step on frame i from the
+    state after the kept frames before it (reference: the plain 60 Hz run on those frames + i)."""
+    kp = demo[1][:14]
+    ours = A.augment_sequence(aug, kp, H, M, rate_hz=240.0)
+    state = A.init_state(aug, rate_hz=240.0)
+    assert (state.substeps, state.stride) == (1, 4)
+    for i in range(len(kp)):
+        seq = np.concatenate([kp[0:i:4], kp[i : i + 1]])
+        ref = A.augment_sequence(aug, seq, H, M)[-1]
+        np.testing.assert_allclose(ours[i], ref, atol=1e-6, rtol=0)
+        state, mk = A.step(aug, state, kp[i], H, M)
+        np.testing.assert_allclose(np.asarray(mk), ref, atol=1e-6, rtol=0)
+    changed = kp.copy()
+    changed[9:, HALPE26.index("RKnee")] += [0.05, 0.0, 0.0]
+    np.testing.assert_array_equal(A.augment_sequence(aug, changed, H, M, rate_hz=240.0)[:9], ours[:9])

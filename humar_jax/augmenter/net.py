@@ -57,6 +57,7 @@ from humar_jax.augmenter.stream import (  # noqa: F401  (re-exported: running th
     augment_sequence,
     augment_windowed,
     init_state,
+    plan_rate,
     plan_substeps,
     step,
     step_flagged,

@@ -6,17 +6,24 @@
 fresh network over the last ``window`` frames at every frame).
 
 **Input rate.** OpenCap's networks were trained at :data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ`
-(60 Hz): an LSTM step stands for 1/60 s. Input at another rate ``rate_hz`` runs ``k`` LSTM
-sub-steps per input frame (``k`` static, chosen by :func:`plan_substeps`: the integer that brings
-``k * rate_hz`` closest to 60 Hz, e.g. 6 at 10 Hz, 2 at 30 Hz, 2 at 25 Hz (50 Hz), 3 at 24 Hz
-(72 Hz), 2 at 40 Hz (80 Hz)), fed with inputs interpolated linearly from the part's previous valid
-frame to the current one at fractions ``1/k, 2/k, ..., 1``. The last sub-step sees exactly the
-current frame and gives the frame's markers. Causal: frame ``t``'s output depends on frames
-``<= t`` only. The first valid frame of a stream (no previous frame) is held for its ``k``
-sub-steps. Where ``k * rate_hz / 60`` falls outside
-:data:`~humar_jax.augmenter.spec.RATE_FACTOR_RANGE` (0.8-2: input above 120 Hz, or a forced
-``substeps``) the call is refused with :class:`AugmenterRateError` unless
-``allow_rate_mismatch=True``, which warns (:class:`AugmenterRateWarning`) and runs anyway.
+(60 Hz): an LSTM step stands for 1/60 s. :func:`plan_rate` maps an input rate to a static plan:
+
+* below 60 Hz, ``k`` LSTM **sub-steps** per input frame (6 at 10 Hz, 2 at 30 Hz, 3 at 24 Hz =
+  72 Hz, 2 at 40 Hz = 80 Hz), fed with inputs interpolated linearly from the part's previous valid
+  frame to the current one at fractions ``1/k, 2/k, ..., 1``; the last sub-step sees exactly the
+  current frame and gives the frame's markers. The first valid frame of a stream (no previous
+  frame) is held for its ``k`` sub-steps;
+* above 120 Hz (and where it is nearer 60 Hz, from 100 Hz), a **stride** ``n``: one LSTM step is
+  committed every ``n`` input frames (the frame clock's phase is in the state); the frames in
+  between *peek*, i.e. take the output of one step from the last committed state on their own
+  input, without keeping that step;
+* otherwise one LSTM step per frame.
+
+Causal in all cases: frame ``t``'s output depends on frames ``<= t`` only. Where the LSTM clock
+(``rate_hz * k / n``) falls outside :data:`~humar_jax.augmenter.spec.RATE_FACTOR_RANGE` (0.8-2 x
+60 Hz; only a forced ``substeps`` can do that) the call is refused with
+:class:`AugmenterRateError` unless ``allow_rate_mismatch=True``, which warns
+(:class:`AugmenterRateWarning`) and runs anyway.
 
 **Missing input.** A frame whose part input is not finite is flagged: that part's markers are
 NaN, its LSTM state and its previous-frame memory are held, so the next valid frame continues (and
@@ -66,37 +73,44 @@ class AugmenterRateWarning(UserWarning):
 # ----------------------------------------------------------------------------------------------
 
 
-def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False,
-                  training_rate_hz: float = TRAINING_RATE_HZ) -> int:
-    """LSTM sub-steps per input frame for input at ``rate_hz`` (``None``: the training rate).
+def plan_rate(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False,
+              training_rate_hz: float = TRAINING_RATE_HZ) -> tuple[int, int]:
+    """How input at ``rate_hz`` (``None``: the training rate) drives the LSTM: ``(substeps, stride)``.
 
-    ``substeps=None`` picks the ``k >= 1`` minimising ``|log(k * rate_hz / training_rate_hz)|``
-    among those whose factor ``k * rate_hz / training_rate_hz`` lies in ``RATE_FACTOR_RANGE``
-    (among all when none does); an integer forces ``k`` (1 = no adaptation). Refuses
-    (:class:`AugmenterRateError`) when the factor is outside ``RATE_FACTOR_RANGE``, unless
-    ``allow_rate_mismatch`` (then an :class:`AugmenterRateWarning`).
+    The LSTM runs ``substeps`` steps per input frame (slow input) or commits one step every
+    ``stride`` frames (fast input; the frames in between peek), never both above 1; its clock is
+    then ``rate_hz * substeps / stride``. ``substeps=None`` picks, among the candidates whose clock
+    factor (clock / training rate) lies in ``RATE_FACTOR_RANGE``, the one with the factor nearest
+    1 in ratio (among all when none does); an integer forces ``substeps`` (and ``stride = 1``;
+    ``substeps=1`` is no adaptation). Refuses (:class:`AugmenterRateError`) when the factor is
+    outside ``RATE_FACTOR_RANGE``, unless ``allow_rate_mismatch`` (then an
+    :class:`AugmenterRateWarning`).
     """
     rate = training_rate_hz if rate_hz is None else float(rate_hz)
     if not (math.isfinite(rate) and rate > 0):
         raise ConfigError(f"the input rate must be a positive number of Hz, got {rate_hz}")
     lo_f, hi_f = RATE_FACTOR_RANGE
 
+    def factor(c):
+        return c[0] * rate / (c[1] * training_rate_hz)
+
     def inside(c):
-        return lo_f - 1e-9 <= c * rate / training_rate_hz <= hi_f + 1e-9
+        return lo_f - 1e-9 <= factor(c) <= hi_f + 1e-9
 
     if substeps is None:
-        lo = max(1, math.floor(training_rate_hz / rate))
-        cands = [c for c in (lo, lo + 1) if inside(c)] or [lo, lo + 1]
-        k = min(cands, key=lambda c: abs(math.log(c * rate / training_rate_hz)))
+        k = max(1, math.floor(training_rate_hz / rate))
+        n = max(1, math.floor(rate / training_rate_hz))
+        cands = [(k, 1), (k + 1, 1)] + [(1, m) for m in (n, n + 1) if m > 1]
+        plan = min([c for c in cands if inside(c)] or cands, key=lambda c: abs(math.log(factor(c))))
     else:
-        k = int(substeps)
-        if k != substeps or k < 1:
+        if int(substeps) != substeps or substeps < 1:
             raise ConfigError(f"substeps must be a whole number >= 1 (LSTM steps per input frame), got {substeps}")
-    if not inside(k):
-        factor = k * rate / training_rate_hz
+        plan = (int(substeps), 1)
+    if not inside(plan):
+        clock = rate * plan[0] / plan[1]
         msg = (
-            f"the marker augmenter was trained at {training_rate_hz:g} Hz; input at {rate:g} Hz with {k} LSTM "
-            f"step(s) per frame runs it at {k * rate:g} Hz ({factor:.3g} x its training rate, outside "
+            f"the marker augmenter was trained at {training_rate_hz:g} Hz; input at {rate:g} Hz with {plan[0]} LSTM "
+            f"step(s) per frame runs it at {clock:g} Hz ({factor(plan):.3g} x its training rate, outside "
             f"{lo_f:g}-{hi_f:g} x), which degrades the markers (docs/augmenter.md, 'Input rate')."
         )
         fix = (f" Resample the input to {training_rate_hz:g} Hz first"
@@ -104,7 +118,12 @@ def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate
         if not allow_rate_mismatch:
             raise AugmenterRateError(msg + fix + ", or pass allow_rate_mismatch=True (--allow-rate-mismatch) to run anyway.")
         warnings.warn(msg, AugmenterRateWarning, stacklevel=3)
-    return k
+    return plan
+
+
+def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False) -> int:
+    """LSTM sub-steps per input frame at ``rate_hz``: ``plan_rate(...)[0]`` (1 at 50 Hz and above)."""
+    return plan_rate(rate_hz, substeps, allow_rate_mismatch)[0]
 
 
 @partial(jax.tree_util.register_dataclass)
@@ -116,31 +135,37 @@ class StreamState:
         lstm: per part ``(layers, 2, *batch, hidden)``; ``[l, 0]`` layer ``l``'s ``h``, ``[l, 1]`` its ``c``.
         x_prev: per part ``(*batch, 3F + 2)``, the last valid z-scored input (NaN: none yet), the
             start of the next frame's interpolation; ``None`` when ``substeps == 1``.
-        rate_hz: input frame rate (static: it decides ``substeps``).
+        phase: ``()`` int32, input frames since the last committed LSTM step modulo ``stride``
+            (the same for every stream); ``None`` when ``stride == 1``.
+        rate_hz: input frame rate (static: it decides ``substeps`` and ``stride``).
         substeps: LSTM steps per input frame (static).
+        stride: input frames per committed LSTM step (static; > 1 only for input above 120 Hz).
     """
 
     lstm: tuple
     x_prev: tuple | None
+    phase: jax.Array | None = None
     rate_hz: float = field(default=TRAINING_RATE_HZ, metadata=dict(static=True))
     substeps: int = field(default=1, metadata=dict(static=True))
+    stride: int = field(default=1, metadata=dict(static=True))
 
 
 def init_state(aug, batch_shape: tuple[int, ...] = (), rate_hz: float | None = None, substeps: int | None = None,
                allow_rate_mismatch: bool = False) -> StreamState:
     """Zero state for ``batch_shape`` streams of input at ``rate_hz`` (``None``: the training rate,
-    60 Hz). ``substeps``/``allow_rate_mismatch``: see :func:`plan_substeps`."""
-    k = plan_substeps(rate_hz, substeps, allow_rate_mismatch)
-    return _zero_state(aug, tuple(batch_shape), TRAINING_RATE_HZ if rate_hz is None else float(rate_hz), k)
+    60 Hz). ``substeps``/``allow_rate_mismatch``: see :func:`plan_rate`."""
+    k, n = plan_rate(rate_hz, substeps, allow_rate_mismatch)
+    return _zero_state(aug, tuple(batch_shape), TRAINING_RATE_HZ if rate_hz is None else float(rate_hz), k, n)
 
 
-def _zero_state(aug, batch_shape: tuple[int, ...], rate_hz: float, substeps: int) -> StreamState:
+def _zero_state(aug, batch_shape: tuple[int, ...], rate_hz: float, substeps: int, stride: int = 1) -> StreamState:
     """:func:`init_state` without the rate check (also traced inside kernels)."""
     lstm = tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
     x_prev = None
     if substeps > 1:
         x_prev = tuple(jnp.full((*batch_shape, p.mean.shape[-1]), jnp.nan, jnp.float32) for p in aug.parts)
-    return StreamState(lstm=lstm, x_prev=x_prev, rate_hz=rate_hz, substeps=substeps)
+    phase = jnp.zeros((), jnp.int32) if stride > 1 else None
+    return StreamState(lstm=lstm, x_prev=x_prev, phase=phase, rate_hz=rate_hz, substeps=substeps, stride=stride)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -171,8 +196,9 @@ def _lstm(part, packed, x):
     return jnp.stack([jnp.stack(hc) for hc in new_carry]), y
 
 
-def _part_step(part, packed, x_prev, substeps: int, kp_model_m, mid_m, height_m, mass_kg):
-    """One input frame of one part: ``substeps`` LSTM steps (see the module docstring).
+def _part_step(part, packed, x_prev, substeps: int, commit, kp_model_m, mid_m, height_m, mass_kg):
+    """One input frame of one part: ``substeps`` LSTM steps (see the module docstring), kept only
+    where the input is valid and ``commit`` (``None``: always; else a traced bool, False = peek).
 
     Returns ``(packed, x_prev, markers_model_m (..., R, 3), valid (...,))``. The LSTM state is one
     array per part rather than 2L small ones: fewer buffers per call (about 20 us per frame on CPU).
@@ -192,7 +218,8 @@ def _part_step(part, packed, x_prev, substeps: int, kp_model_m, mid_m, height_m,
         new_packed, ys = jax.lax.scan(sub, packed, frac)
         y = ys[-1]
         x_prev = jnp.where(valid[..., None], x_safe, x_prev)
-    new_packed = jnp.where(valid[..., None], new_packed, packed)
+    keep = valid if commit is None else valid & commit
+    new_packed = jnp.where(keep[..., None], new_packed, packed)
     y = y.reshape(*y.shape[:-1], len(part.response_names), 3)
     markers = y * height_m[..., None, None] + mid_m[..., None, :]
     markers = jnp.where(valid[..., None, None], markers, jnp.nan)
@@ -210,14 +237,17 @@ def _step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
     kp = yup_from_world(kp_world_m)
     mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
     prevs = state.x_prev if state.x_prev is not None else (None,) * len(aug.parts)
+    commit = None if state.phase is None else state.phase == 0
     lstm, x_prev, outs, flags = [], [], [], []
     for part, packed, prev in zip(aug.parts, state.lstm, prevs):
-        c, xp, m, v = _part_step(part, packed, prev, state.substeps, kp, mid, height_m, mass_kg)
+        c, xp, m, v = _part_step(part, packed, prev, state.substeps, commit, kp, mid, height_m, mass_kg)
         lstm.append(c)
         x_prev.append(xp)
         outs.append(m)
         flags.append(v)
-    new = StreamState(tuple(lstm), tuple(x_prev) if state.x_prev is not None else None, state.rate_hz, state.substeps)
+    phase = None if state.phase is None else (state.phase + 1) % state.stride
+    new = StreamState(tuple(lstm), tuple(x_prev) if state.x_prev is not None else None, phase,
+                      state.rate_hz, state.substeps, state.stride)
     return new, world_from_yup(jnp.concatenate(outs, axis=-2)), jnp.stack(flags, axis=-1)
 
 
@@ -239,11 +269,11 @@ def _scan_kernel(aug, state, kp_tm, height_m, mass_kg):
 _chunk_jit = jax.jit(_scan_kernel)
 
 
-@partial(jax.jit, static_argnames=("rate_hz", "substeps"))
-def _window_chunk_jit(aug, windows_tm, height_m, mass_kg, rate_hz: float, substeps: int):
+@partial(jax.jit, static_argnames=("rate_hz", "substeps", "stride"))
+def _window_chunk_jit(aug, windows_tm, height_m, mass_kg, rate_hz: float, substeps: int, stride: int):
     """``windows_tm (W, C, 26, 3)``: C windows of W frames, each from a zero state; returns
     ``(markers (C, M, 3), valid (C, P))`` of every window's last frame."""
-    state = _zero_state(aug, windows_tm.shape[1:2], rate_hz, substeps)
+    state = _zero_state(aug, windows_tm.shape[1:2], rate_hz, substeps, stride)
     _, (m, f) = _scan_kernel(aug, state, windows_tm, height_m, mass_kg)
     return m[-1], f[-1]
 
@@ -305,7 +335,7 @@ def augment_sequence(aug, keypoints_world_m, height_m, mass_kg, return_valid: bo
                      rate_hz: float | None = None, substeps: int | None = None, allow_rate_mismatch: bool = False):
     """Whole sequence ``(..., T, 26, 3)`` at ``rate_hz`` -> markers ``(..., T, 43, 3)`` (NumPy),
     from a zero state; equal to streaming :func:`step` frame by frame. ``rate_hz=None`` means the
-    training rate (60 Hz); ``substeps``/``allow_rate_mismatch``: see :func:`plan_substeps`."""
+    training rate (60 Hz); ``substeps``/``allow_rate_mismatch``: see :func:`plan_rate`."""
     _check_kp(keypoints_world_m, 1)
     h, m = _subject_arrays(height_m, mass_kg)
     kp = np.asarray(keypoints_world_m, np.float32)
@@ -334,14 +364,14 @@ def augment_windowed(aug, keypoints_world_m, height_m, mass_kg, window: int = 30
         raise ValueError(f"window must be >= 1 frame, got {window}")
     h, m = _subject_arrays(height_m, mass_kg)
     kp = np.asarray(keypoints_world_m, np.float32)
-    k = plan_substeps(rate_hz, substeps, allow_rate_mismatch)
+    k, n = plan_rate(rate_hz, substeps, allow_rate_mismatch)
     padded = np.concatenate([np.full((window - 1, *kp.shape[1:]), np.nan, np.float32), kp])
     # (T, 26, 3, W) view, then (T, W, 26, 3): window t ends at frame t; chunks copy only themselves
     windows = np.moveaxis(np.lib.stride_tricks.sliding_window_view(padded, window, axis=0), -1, 1)
     rate = TRAINING_RATE_HZ if rate_hz is None else float(rate_hz)
 
     def kernel(_, w):  # w (C, W, 26, 3)
-        return None, _window_chunk_jit(aug, np.moveaxis(w, 1, 0), h, m, rate_hz=rate, substeps=k)
+        return None, _window_chunk_jit(aug, np.moveaxis(w, 1, 0), h, m, rate_hz=rate, substeps=k, stride=n)
 
     _, out = scan_chunks(kernel, None, windows, CHUNK_FRAMES, np.nan, MIN_CHUNK_FRAMES)
     if out is None:

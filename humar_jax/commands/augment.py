@@ -28,7 +28,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         "the network runs near the 60 Hz it was trained at (6 at 10 Hz, 2 at 30 Hz, 1 at 60 Hz); "
                         "1 = no rate adaptation")
     parser.add_argument("--allow-rate-mismatch", action="store_true",
-                        help="run even where the input rate cannot be brought near 60 Hz (a warning instead of an error)")
+                        help="run even where --substeps leaves the network far from 60 Hz (a warning instead of an error)")
     parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
     parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
     parser.set_defaults(func=run)
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     kp = A.halpe26_from_named(trc.names, p_world, aug.parts)
     A.check_keypoint_scale(kp, args.height, source=str(args.trc))
     rate = dict(rate_hz=trc.rate_hz, substeps=args.substeps or None, allow_rate_mismatch=args.allow_rate_mismatch)
-    substeps = A.plan_substeps(**rate)  # refuses (or warns, once) before any work where the rate is far off
+    substeps, stride = A.plan_rate(**rate)  # refuses (or warns, once) before any work where the rate is far off
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", A.AugmenterRateWarning)
         if args.window > 0:
@@ -93,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
     flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
     print(
         f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "
-        f"({up.upper()}-up, {trc.units}; {trc.rate_hz:g} Hz input, {substeps} LSTM step(s) per frame)"
+        f"({up.upper()}-up, {trc.units}; {trc.rate_hz:g} Hz input, "
+        + (f"{substeps} LSTM step(s) per frame)" if stride == 1 else f"1 LSTM step per {stride} frames)")
         + (f", replacing {replaced} input markers of the same names" if replaced else "")
         + (f", {flagged} frames flagged (missing keypoints: NaN markers)" if flagged else "")
         + (f", shifted down {shift * 1e3:.1f} mm (feet on floor)" if args.feet_on_floor else "")
