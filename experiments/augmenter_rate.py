@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _bench import machine_info  # noqa: E402
+from _bench import machine_info, time_call  # noqa: E402
 
 from humar_jax.augmenter import net as A  # noqa: E402
 from humar_jax.pipeline.derived import default_config as derived_config, triangulate_trial  # noqa: E402
@@ -122,11 +123,23 @@ def main() -> None:
         kn = f"{w['substeps']}" if w["stride"] == 1 else f"1/{w['stride']}"
         print(f"{w['rate_hz']:>6g} {w['input']:<24} {w['mode']:<8} {kn:>4} {w['lstm_rate_hz']:>7g} | "
               f"{a['median_mm']:>24.1f} {a['p95_mm']:>6.1f} | {native_txt}")
+    # cost of one streaming frame (jitted step, one stream) at each rate: k sub-steps cost ~k steps
+    import jax.numpy as jnp
+
+    kp0 = jnp.asarray(data[60.0][0]["kp_gt"][100])
+    timing = []
+    for r in rates:
+        state = A.init_state(aug, (), rate_hz=r)
+        t = time_call(lambda s=state: A._step_jit(aug, s, kp0, 1.72, 70.0)[1], min_repeats=200)
+        timing.append({"rate_hz": r, "substeps": state.substeps, "stride": state.stride,
+                       "ms_per_frame_median": float(np.median(t) * 1e3), "ms_per_frame_min": float(np.min(t) * 1e3)})
+        print(f"step at {r:g} Hz ({state.substeps} sub-steps, stride {state.stride}): "
+              f"median {timing[-1]['ms_per_frame_median']:.3f} ms per frame")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
-        "rows": rows, "settings": vars(args), "rates_hz": rates, "generation_s": gen_s,
-        "training_rate_hz": A.TRAINING_RATE_HZ, "machine": machine_info("errors, not timings"),
+        "rows": rows, "step_timing": timing, "settings": vars(args), "rates_hz": rates, "generation_s": gen_s,
+        "training_rate_hz": A.TRAINING_RATE_HZ, "machine": machine_info(f"errors; step timings relative only (load average {os.getloadavg()[0]:.1f} at the end)"),
     }, indent=1) + "\n")
     print(f"wrote {out}")
 
