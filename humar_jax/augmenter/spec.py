@@ -38,3 +38,18 @@ PART_SPECS: dict[str, tuple[tuple[str, ...], tuple[str, ...], int]] = {
     "lower": (LOWER_FEATURES, LOWER_RESPONSES, LOWER_LAYERS),
     "upper": (UPPER_FEATURES, UPPER_RESPONSES, UPPER_LAYERS),
 }
+
+#: The rate OpenCap's augmenter was trained at (Hz). stanfordnmbl/marker-enhancer, the training
+#: code of these models ("The LSTM model is the default model used in OpenCap (v0.3)"):
+#: ``train_lstm_linear.py`` "Default sampling frequency is 60Hz" (``default_sf = 60``), every
+#: dataset resampled to it except one body-model dataset at 100 Hz (``settings.py``,
+#: ``sampling_frequencies``), training sequences of ``num_frames = 60`` frames (1 s); its test
+#: TRCs are 60 Hz. OpenCap itself runs the augmenter at the video's rate, 60 Hz unless a session
+#: says otherwise (opencap-core ``utils.py``: "If not, set to 60"). See docs/augmenter.md.
+TRAINING_RATE_HZ = 60.0
+#: Accepted range, without ``allow_rate_mismatch``, of the factor between the rate the LSTM
+#: effectively runs at (input rate x LSTM steps per frame) and :data:`TRAINING_RATE_HZ`. Asymmetric,
+#: as measured on HUMAR-S (``experiments/augmenter_rate.py``, docs/augmenter.md "Input rate"): a
+#: slower LSTM clock (motion looks faster than in training) raised the p95 marker error by 7 mm at
+#: 0.5x and 41 mm at 1/6x, while 1.2-2x (motion looks slower) changed it by under 1 mm.
+RATE_FACTOR_RANGE = (0.8, 2.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import warnings
 
 #: Longest ``--window`` (frames): each frame re-runs the network over the window.
 MAX_WINDOW = 600
@@ -27,6 +28,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--window", type=int, default=0, metavar="N",
                         help="re-run a fresh network over the last N frames at each frame (OpenCap's "
                         "real-time mode, N = 30) instead of streaming; 0 = streaming (default)")
+    parser.add_argument("--substeps", type=int, default=0, metavar="K",
+                        help="LSTM steps per input frame; 0 (default) = automatic from the TRC's DataRate so that "
+                        "the network runs near the 60 Hz it was trained at (6 at 10 Hz, 2 at 30 Hz, 1 at 60 Hz); "
+                        "1 = no rate adaptation")
+    parser.add_argument("--allow-rate-mismatch", action="store_true",
+                        help="run even where --substeps leaves the network far from 60 Hz (a warning instead of an error)")
     parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
     parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
     parser.set_defaults(func=run)
@@ -45,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
     check_count("--window", args.window, 0, MAX_WINDOW, "0 streams; OpenCap's real-time mode uses 30")
+    check_count("--substeps", args.substeps, 0, 60, "0 picks it from the rate")
     check_outputs({"--trc": args.trc, "--model": args.model}, {"--out": args.out})
     if args.model:
         from humar_jax.augmenter.train import load_trained
@@ -59,11 +67,15 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--window {args.window} over {trc.num_frames} frames is {args.window * trc.num_frames:.3g} "
                           f"network steps, more than the {MAX_WINDOW_STEPS:.0e} allowed; use a smaller --window "
                           "or split the trial")
-    if args.window > 0:
-        markers = np.asarray(A.augment_windowed(aug, kp, args.height, args.mass, window=args.window), dtype=float)
-    else:
-        markers, valid = A.augment_sequence(aug, kp, args.height, args.mass, return_valid=True)
-        markers = np.asarray(markers, dtype=float)
+    rate = dict(rate_hz=trc.rate_hz, substeps=args.substeps or None, allow_rate_mismatch=args.allow_rate_mismatch)
+    substeps, stride = A.plan_rate(**rate)  # refuses (or warns, once) before any work where the rate is far off
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", A.AugmenterRateWarning)
+        if args.window > 0:
+            markers = A.augment_windowed(aug, kp, args.height, args.mass, window=args.window, **rate)
+        else:
+            markers = A.augment_sequence(aug, kp, args.height, args.mass, **rate)
+    markers = np.asarray(markers, dtype=float)
     # An input that already holds augmented markers (e.g. OpenCap's PostAugmentation TRC): replace them.
     marker_names = set(aug.marker_names)
     keep = [i for i, n in enumerate(trc.names) if n not in marker_names]
@@ -78,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     flagged = int(np.sum(~np.all(np.isfinite(markers), axis=(1, 2))))
     print(
         f"wrote {args.out}: {trc.num_frames} frames, {len(keep)} input points + {len(aug.marker_names)} markers "
-        f"({up.upper()}-up, {trc.units})"
+        f"({up.upper()}-up, {trc.units}; {trc.rate_hz:g} Hz input, "
+        + (f"{substeps} LSTM step(s) per frame)" if stride == 1 else f"1 LSTM step per {stride} frames)")
         + (f", replacing {replaced} input markers of the same names" if replaced else "")
         + (f", {flagged} frames flagged (missing keypoints: NaN markers)" if flagged else "")
         + (f", shifted down {shift * 1e3:.1f} mm (feet on floor)" if args.feet_on_floor else "")
