@@ -16,6 +16,11 @@ noisy keypoints triangulated from the trial's 2D detections. Reported per rate a
   120), which samples a slightly different motion (metres apart at times), so there the trials are
   comparable in distribution (vs model markers) but not frame by frame.
 
+Downstream (``--ik``, rates 10 and 30 Hz, triangulated keypoints): the augmented markers and the
+keypoints go through IK as ``humar demo`` runs it (calibrated on the first second, no whole-trial
+rescaling), and the joint angles are scored against the ground truth (mean RMSE over the 22 DoF,
+and the IK marker RMS): better markers by distance need not give better angles.
+
 The first ``--skip-s`` seconds (LSTM start-up from a zero state) are left out at every rate.
 Prints a table, writes ``results/augmenter_rate.json``.
 """
@@ -54,7 +59,7 @@ def trials_at(rate_hz: float, subjects: int, duration_s: float, seed: int):
         tri, _ = triangulate_trial(trial, rig, derived_config())
         out.append(dict(time_s=trial["time_s"], kp_gt=trial["keypoints_world_m"].astype(np.float32),
                         kp_tri=np.where(np.isfinite(tri), tri, np.nan).astype(np.float32),
-                        markers=trial["markers_world_m"].astype(np.float64),
+                        markers=trial["markers_world_m"].astype(np.float64), q_rad=trial["q_rad"].astype(np.float64),
                         height_m=person.height_m, mass_kg=person.mass_kg))
     return out
 
@@ -71,6 +76,7 @@ def main() -> None:
     ap.add_argument("--duration-s", type=float, default=60.0)
     ap.add_argument("--skip-s", type=float, default=2.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--ik", action="store_true", help="also score joint angles after IK (10 and 30 Hz)")
     ap.add_argument("--out", default="results/augmenter_rate.json")
     args = ap.parse_args()
     rates = sorted({60.0, *(float(r) for r in args.rates.split(","))})
@@ -123,6 +129,29 @@ def main() -> None:
         kn = f"{w['substeps']}" if w["stride"] == 1 else f"1/{w['stride']}"
         print(f"{w['rate_hz']:>6g} {w['input']:<24} {w['mode']:<8} {kn:>4} {w['lstm_rate_hz']:>7g} | "
               f"{a['median_mm']:>24.1f} {a['p95_mm']:>6.1f} | {native_txt}")
+    downstream = []
+    if args.ik:
+        from humar_jax.body.model import MARKER_NAMES
+        from humar_jax.ik.run import run_ik
+        from humar_jax.skeletons import HALPE26
+
+        names = list(HALPE26.names) + list(MARKER_NAMES)
+        for r in (x for x in rates if x in (10.0, 30.0)):
+            for mode in ("plain", "adapted"):
+                rmse, rms = [], []
+                for tr in data[r]:
+                    mk = run(tr, "kp_tri", r, 1 if mode == "plain" else None)
+                    keep = tr["time_s"] >= args.skip_s
+                    res = run_ik(np.concatenate([tr["kp_tri"], mk], axis=1), names, tr["time_s"], height_m=tr["height_m"],
+                                 mass_kg=tr["mass_kg"], static=(0, int(round(r))), rescale=False, progress=False)
+                    d = np.degrees(res.q_rad[keep] - tr["q_rad"][keep])
+                    rmse.append(float(np.mean(np.sqrt(np.nanmean(d**2, axis=0)))))
+                    rms.append(float(np.nanmedian(res.residual_rms_m[keep]) * 1e3))
+                downstream.append({"rate_hz": r, "mode": mode, "joint_rmse_deg_mean_per_trial": rmse,
+                                   "joint_rmse_deg_mean": float(np.mean(rmse)), "ik_marker_rms_mm_median_per_trial": rms})
+                print(f"IK downstream {r:g} Hz {mode:<8}: joint-angle RMSE (mean of 22 DoF) per trial "
+                      f"{', '.join(f'{v:.1f}' for v in rmse)} deg (mean {np.mean(rmse):.1f}); "
+                      f"IK marker RMS {', '.join(f'{v:.1f}' for v in rms)} mm")
     # cost of one streaming frame (jitted step, one stream) at each rate: k sub-steps cost ~k steps
     import jax.numpy as jnp
 
@@ -138,7 +167,7 @@ def main() -> None:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
-        "rows": rows, "step_timing": timing, "settings": vars(args), "rates_hz": rates, "generation_s": gen_s,
+        "rows": rows, "ik_downstream": downstream, "step_timing": timing, "settings": vars(args), "rates_hz": rates, "generation_s": gen_s,
         "training_rate_hz": A.TRAINING_RATE_HZ, "machine": machine_info(f"errors; step timings relative only (load average {os.getloadavg()[0]:.1f} at the end)"),
     }, indent=1) + "\n")
     print(f"wrote {out}")
