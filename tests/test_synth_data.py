@@ -341,6 +341,15 @@ def test_derived_inputs_come_from_the_project_stages_and_track_ground_truth(tiny
     (other / "manifest.json").write_text(json.dumps(m | {"seed": m["seed"] + 1}))
     with pytest.raises(InputFileError, match="stale"):
         load_derived(SynthDataset(other), 1, 1)
+    # ... and so is one made by an older derivation (e.g. before the augmenter ran at 60 Hz) or
+    # with other settings
+    meta_path = tiny_dataset / "derived" / "derived.json"
+    good = meta_path.read_text()
+    for change in ({"version": 1}, {"config": {"static_s": 9.0}}):
+        meta_path.write_text(json.dumps(json.loads(good) | change))
+        with pytest.raises(InputFileError, match="another version .* or with other settings"):
+            load_derived(ds, 1, 1)
+    meta_path.write_text(good)
     T = tr["time_s"].size
     assert de["jcp_tri_m"].shape == (T, 26, 3) and de["markers_aug_m"].shape == (T, 43, 3) and de["ik_q_rad"].shape == (T, 22)
     tri = np.linalg.norm(de["jcp_tri_m"] - tr["keypoints_world_m"], axis=-1)

@@ -16,7 +16,6 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from humar_jax import interrupts
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.chunks import scan_chunks
 from humar_jax.errors import ConfigError, InputFileError

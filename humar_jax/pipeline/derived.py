@@ -94,8 +94,7 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
     aug = load_augmenter(config.weights_dir)  # MissingWeightsError names `humar augmenter install`
     out = ds.root / "derived"
     out.mkdir(exist_ok=True)
-    meta = dict(version=DERIVED_VERSION, dataset=ds.fingerprint, config=_plain(dataclasses.asdict(config)))
-    meta = json.loads(json.dumps(meta))  # as read back (tuples -> lists)
+    meta = _expected_meta(ds, config)
     keys = list(keys or ds.keys)
     if _read_meta(out) != meta:  # another dataset generation or other settings: the whole cache is stale
         stale = list(out.glob("s*_t*.npz"))
@@ -125,6 +124,12 @@ def derive_dataset(ds, config: DerivedConfig | None = None, overwrite: bool = Fa
     return out
 
 
+def _expected_meta(ds, config: DerivedConfig) -> dict:
+    """What ``derived.json`` must hold for the cache to be current, as read back (tuples -> lists)."""
+    meta = dict(version=DERIVED_VERSION, dataset=ds.fingerprint, config=_plain(dataclasses.asdict(config)))
+    return json.loads(json.dumps(meta))
+
+
 def _read_meta(out: Path) -> dict | None:
     try:
         return json.loads((out / "derived.json").read_text())
@@ -140,15 +145,20 @@ def _plain(x):
     return x
 
 
-def load_derived(ds, subject: int, trial: int) -> dict[str, np.ndarray]:
-    """The cached derived arrays of one trial (run :func:`derive_dataset` first)."""
+def load_derived(ds, subject: int, trial: int, config: DerivedConfig | None = None) -> dict[str, np.ndarray]:
+    """The cached derived arrays of one trial (run :func:`derive_dataset` first). The cache must
+    come from this generation of the dataset, this version of the derivation and ``config`` (default
+    :func:`default_config`); anything else is refused as stale."""
     from humar_jax.synth.files import load_npz
 
     path = ds.root / "derived" / f"s{subject:02d}_t{trial:02d}.npz"
     todo = f"compute the derived inputs with `humar synth --out {ds.root} --derived-only`"
     if not path.is_file():
         raise InputFileError(f"{path} not found; {todo}")
-    meta = _read_meta(path.parent)
-    if meta is None or meta.get("dataset") != ds.fingerprint:
+    meta, want = _read_meta(path.parent), _expected_meta(ds, config or default_config())
+    if meta is None or meta.get("dataset") != want["dataset"]:
         raise InputFileError(f"{path} was derived from another generation of {ds.root} (stale cache); {todo}")
+    if meta != want:
+        raise InputFileError(f"{path} was derived by another version ({meta.get('version')}, now {DERIVED_VERSION}) "
+                             f"or with other settings (stale cache); {todo}")
     return load_npz(path, todo)

@@ -280,7 +280,7 @@ def _sta_coefficients(config: GeneratorBodyConfig, rng: np.random.Generator) -> 
         side = "r" if name.startswith(("r", "R")) else "l"
         rows, cap[m] = STA_TABLE[stem]
         for driver, sd in rows:
-            names = [f"hip_flexion_r", "hip_flexion_l"] if driver == "hip_flexion_both" else (
+            names = ["hip_flexion_r", "hip_flexion_l"] if driver == "hip_flexion_both" else (
                 [driver] if driver in DRIVER_NAMES else [f"{driver}_{side}"])
             for dn in names:
                 coef[m, DRIVER_NAMES.index(dn)] = rng.normal(0.0, sd * config.sta_scale, 3)
