@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench import machine_info, time_call  # noqa: E402
 
 from humar_jax.augmenter import net as A  # noqa: E402
+from humar_jax.augmenter.stream import _step_jit  # noqa: E402
 from humar_jax.pipeline.derived import default_config as derived_config, triangulate_trial  # noqa: E402
 from humar_jax.synth import rigs  # noqa: E402
 from humar_jax.synth.render import RenderConfig, render_trial  # noqa: E402
@@ -159,7 +160,7 @@ def main() -> None:
     timing = []
     for r in rates:
         state = A.init_state(aug, (), rate_hz=r)
-        t = time_call(lambda s=state: A._step_jit(aug, s, kp0, 1.72, 70.0)[1], min_repeats=200)
+        t = time_call(lambda s=state: _step_jit(aug, s, kp0, 1.72, 70.0)[1], min_repeats=200)
         timing.append({"rate_hz": r, "substeps": state.substeps, "stride": state.stride,
                        "ms_per_frame_median": float(np.median(t) * 1e3), "ms_per_frame_min": float(np.min(t) * 1e3)})
         print(f"step at {r:g} Hz ({state.substeps} sub-steps, stride {state.stride}): "

@@ -24,7 +24,7 @@ import numpy as np
 
 from _bench import machine_info
 from humar_jax.augmenter import net as A
-from humar_jax.augmenter.train import raw_features
+from humar_jax.augmenter.stream import _sequence_jit, _step_jit, raw_features
 from humar_jax.augmenter.weights import default_weights_dir, onnx_path
 from humar_jax.io.trc import read_trc_world
 from humar_jax.paths import shared_data_dir
@@ -74,7 +74,7 @@ def main() -> None:
             mk.block_until_ready()
 
         def kernel(state=state, frame_j=frame_j):
-            s, mk, _ = A._step_jit(aug, state, frame_j, h, m)
+            s, mk, _ = _step_jit(aug, state, frame_j, h, m)
             mk.block_until_ready()
 
         for api, fn in (("step (public)", public), ("jitted kernel", kernel)):
@@ -86,7 +86,7 @@ def main() -> None:
     win = jnp.asarray(kp[21:51])
 
     def jax_window():
-        _, mk, _ = A._sequence_jit(aug, win, h, m)
+        _, mk, _ = _sequence_jit(aug, win, h, m)
         mk.block_until_ready()
 
     t = _median_s(jax_window, args.reps)

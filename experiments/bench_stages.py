@@ -30,6 +30,7 @@ import numpy as np
 from _bench import load_info, machine_info, time_call, time_paced
 from humar_jax import triangulation
 from humar_jax.augmenter import net as augmenter
+from humar_jax.augmenter.stream import _step_jit
 from humar_jax.camera import model as cameras
 from humar_jax.ik import solve as ik
 from humar_jax.body.model import MARKER_NAMES, default_model
@@ -76,7 +77,7 @@ def main() -> None:
 
     stages = {
         "triangulation (2 views, 26 keypoints)": lambda i=0: triangulation.triangulate(rig, uv, conf, tri_cfg).p_world_m,
-        "augmenter streaming step (lower + upper)": lambda i=0: augmenter._step_jit(aug, state, kp, h, m)[1],
+        "augmenter streaming step (lower + upper)": lambda i=0: _step_jit(aug, state, kp, h, m)[1],
         "IK solve_frame (8 LM iterations, warm)": lambda i=0: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
     }
     load_before = load_info()

@@ -110,7 +110,7 @@ def _numpy_lstm_mse(params, num_layers, x, y):
 def test_training_validation_compiles_a_few_times_for_17_lengths():
     rng = np.random.default_rng(1)
     net = A.AugmenterLSTM(num_layers=2, num_outputs=6, hidden=8)
-    params = net.init(jax.random.PRNGKey(0), T._zero_carry(net, 1), jnp.zeros((1, 5)))["params"]
+    params = net.init(jax.random.PRNGKey(0), S.zero_carry(2, 8, (1,)), jnp.zeros((1, 5)))["params"]
     before = T._val_chunk._cache_size()
     for n in LENGTHS:
         x = rng.normal(size=(n, 5))

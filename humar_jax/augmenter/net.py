@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from humar_jax.errors import HumarError
+from humar_jax.validate import check_rate_hz
 from humar_jax.skeletons import HALPE26, gather_named
 
 from humar_jax.augmenter.spec import (  # noqa: F401  (re-exported: the net's public names)
@@ -52,8 +53,6 @@ from humar_jax.augmenter.stream import (  # noqa: F401  (re-exported: running th
     AugmenterRateError,
     AugmenterRateWarning,
     StreamState,
-    _sequence_jit,
-    _step_jit,
     augment_sequence,
     augment_windowed,
     init_state,
@@ -160,10 +159,19 @@ class AugmenterPart:
         return AugmenterLSTM(self.num_layers, 3 * len(self.response_names), self.hidden)
 
 
-@partial(jax.tree_util.register_dataclass, data_fields=["parts"], meta_fields=[], drop_fields=["source"])
+@partial(jax.tree_util.register_dataclass, data_fields=["parts"], meta_fields=["training_rate_hz"],
+         drop_fields=["source"])
 @dataclass(frozen=True)
 class Augmenter:
     """The augmenter: its parts, run side by side; outputs concatenated in part order.
+
+    ``training_rate_hz`` is the frame rate the networks were trained at (one LSTM step stands for
+    ``1 / training_rate_hz`` s): :data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ` (60 Hz) for
+    OpenCap's installed models, the TRCs' ``DataRate`` for a model of
+    :func:`humar_jax.augmenter.train.train` (its checkpoint records it). ``init_state`` /
+    ``augment_*`` plan the input-rate adaptation against it. It is static pytree metadata, so it
+    survives ``jax.tree.map`` and jit; the kernels never read it (the plan is in the
+    :class:`StreamState`), and only models trained at different rates compile separately.
 
     ``source`` (where the weights came from) is for people only: it is not part of the pytree
     (``drop_fields``), so two copies of the same weights in different folders share every
@@ -171,7 +179,12 @@ class Augmenter:
     """
 
     parts: tuple[AugmenterPart, ...]
+    training_rate_hz: float = TRAINING_RATE_HZ
     source: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "training_rate_hz", check_rate_hz("the augmenter's training rate",
+                                                                    self.training_rate_hz))
 
     @property
     def marker_names(self) -> tuple[str, ...]:
@@ -200,7 +213,7 @@ def load_augmenter(weights_dir: str | Path | None = None) -> Augmenter:
         )
         for part, (params, mean, std) in arrays.items()
     )
-    return Augmenter(parts=parts, source=str(root))
+    return Augmenter(parts=parts, training_rate_hz=TRAINING_RATE_HZ, source=str(root))
 
 
 # ----------------------------------------------------------------------------------------------

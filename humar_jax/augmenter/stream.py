@@ -5,33 +5,40 @@
 (:func:`augment_sequence`). :func:`augment_windowed` reproduces OpenCap's / rt-cosmik's mode (a
 fresh network over the last ``window`` frames at every frame).
 
-**Input rate.** OpenCap's networks were trained at :data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ`
-(60 Hz): an LSTM step stands for 1/60 s. :func:`plan_rate` maps an input rate to a static plan:
+**Input rate.** A network was trained at its ``aug.training_rate_hz``
+(:data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ` = 60 Hz for OpenCap's installed models; a
+checkpoint of :mod:`humar_jax.augmenter.train` records the rate of its TRCs): an LSTM step stands
+for ``1 / training_rate_hz`` s. :func:`plan_rate` maps an input rate to a static plan
+``(substeps k, stride n)``, choosing among the candidates whose LSTM clock ``rate_hz * k / n``
+lies within :data:`~humar_jax.augmenter.spec.RATE_FACTOR_RANGE` (0.8-2 x the training rate) the one
+nearest the training rate in ratio. At 60 Hz that gives (``docs/augmenter.md`` has the table,
+checked against this code by the tests):
 
-* below 60 Hz, ``k`` LSTM **sub-steps** per input frame (6 at 10 Hz, 2 at 30 Hz, 3 at 24 Hz =
-  72 Hz, 2 at 40 Hz = 80 Hz), fed with inputs interpolated linearly from the part's previous valid
+* below 48 Hz (0.8 x 60), ``k > 1`` LSTM **sub-steps** per input frame (6 at 10 Hz, 3 at 24 Hz =
+  72 Hz, 2 at 25-47 Hz), fed with inputs interpolated linearly from the part's previous valid
   frame to the current one at fractions ``1/k, 2/k, ..., 1``; the last sub-step sees exactly the
   current frame and gives the frame's markers. The first valid frame of a stream (no previous
   frame) is held for its ``k`` sub-steps;
-* above 120 Hz (and where it is nearer 60 Hz, from 100 Hz), a **stride** ``n``: one LSTM step is
-  committed every ``n`` input frames (the frame clock's phase is in the state); the frames in
-  between *peek*, i.e. take the output of one step from the last committed state on their own
-  input, without keeping that step;
-* otherwise one LSTM step per frame.
+* from 48 Hz up to (not including) 96 Hz, one LSTM step per frame;
+* from 96 Hz (where ``rate_hz / 2`` reaches 0.8 x 60 Hz), a **stride** ``n`` (2 at 96-146 Hz, 3
+  from 147 Hz, ...): one LSTM step is committed every ``n`` input frames (the frame clock's phase
+  is in the state); the frames in between *peek*, i.e. take the output of one step from the last
+  committed state on their own input, without keeping that step.
 
 Causal in all cases: frame ``t``'s output depends on frames ``<= t`` only. Where the LSTM clock
-(``rate_hz * k / n``) falls outside :data:`~humar_jax.augmenter.spec.RATE_FACTOR_RANGE` (0.8-2 x
-60 Hz; only a forced ``substeps`` can do that) the call is refused with
-:class:`AugmenterRateError` unless ``allow_rate_mismatch=True``, which warns
+falls outside ``RATE_FACTOR_RANGE`` (only a forced ``substeps`` can do that) the call is refused
+with :class:`AugmenterRateError` unless ``allow_rate_mismatch=True``, which warns
 (:class:`AugmenterRateWarning`) and runs anyway.
 
 **Missing input.** A frame whose part input is not finite is flagged: that part's markers are
 NaN, its LSTM state and its previous-frame memory are held, so the next valid frame continues (and
-interpolates) from the last valid one.
+interpolates) from the last valid one. The stride's phase still advances (a missing frame still
+takes its time).
 
 **Lengths.** Whole sequences run through :func:`humar_jax.chunks.scan_chunks`: a handful of
-padded chunk lengths (16, 32, ... 256 frames; padding is NaN, i.e. held state, so real frames are
-unaffected) instead of one compilation per sequence length.
+padded chunk lengths (16, 32, ... 256 frames; only the last chunk is padded, with NaN, i.e. held
+LSTM state, so real frames are unaffected) instead of one compilation per sequence length. The
+state after the padding is not returned (the stride's phase counted the padded frames).
 """
 
 from __future__ import annotations
@@ -121,9 +128,11 @@ def plan_rate(rate_hz: float | None, substeps: int | None = None, allow_rate_mis
     return plan
 
 
-def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False) -> int:
-    """LSTM sub-steps per input frame at ``rate_hz``: ``plan_rate(...)[0]`` (1 at 50 Hz and above)."""
-    return plan_rate(rate_hz, substeps, allow_rate_mismatch)[0]
+def plan_substeps(rate_hz: float | None, substeps: int | None = None, allow_rate_mismatch: bool = False,
+                  training_rate_hz: float = TRAINING_RATE_HZ) -> int:
+    """LSTM sub-steps per input frame at ``rate_hz``: ``plan_rate(...)[0]`` (1 from 0.8 x the
+    training rate up: 48 Hz for a 60 Hz model)."""
+    return plan_rate(rate_hz, substeps, allow_rate_mismatch, training_rate_hz)[0]
 
 
 @partial(jax.tree_util.register_dataclass)
@@ -137,9 +146,12 @@ class StreamState:
             start of the next frame's interpolation; ``None`` when ``substeps == 1``.
         phase: ``()`` int32, input frames since the last committed LSTM step modulo ``stride``
             (the same for every stream); ``None`` when ``stride == 1``.
-        rate_hz: input frame rate (static: it decides ``substeps`` and ``stride``).
-        substeps: LSTM steps per input frame (static).
-        stride: input frames per committed LSTM step (static; > 1 only for input above 120 Hz).
+        rate_hz: input frame rate (static: with the model's training rate it decides ``substeps``
+            and ``stride``).
+        substeps: LSTM steps per input frame (static; > 1 only below 0.8 x the training rate,
+            48 Hz for a 60 Hz model).
+        stride: input frames per committed LSTM step (static; > 1 only from 1.6 x the training
+            rate, 96 Hz for a 60 Hz model).
     """
 
     lstm: tuple
@@ -150,17 +162,37 @@ class StreamState:
     stride: int = field(default=1, metadata=dict(static=True))
 
 
+def _plan(aug, rate_hz, substeps, allow_rate_mismatch) -> tuple[float, int, int]:
+    """``(input rate, substeps, stride)`` of ``aug`` at ``rate_hz`` (``None``: its training rate)."""
+    train_hz = aug.training_rate_hz
+    k, n = plan_rate(rate_hz, substeps, allow_rate_mismatch, train_hz)
+    return (train_hz if rate_hz is None else float(rate_hz)), k, n
+
+
 def init_state(aug, batch_shape: tuple[int, ...] = (), rate_hz: float | None = None, substeps: int | None = None,
                allow_rate_mismatch: bool = False) -> StreamState:
-    """Zero state for ``batch_shape`` streams of input at ``rate_hz`` (``None``: the training rate,
-    60 Hz). ``substeps``/``allow_rate_mismatch``: see :func:`plan_rate`."""
-    k, n = plan_rate(rate_hz, substeps, allow_rate_mismatch)
-    return _zero_state(aug, tuple(batch_shape), TRAINING_RATE_HZ if rate_hz is None else float(rate_hz), k, n)
+    """Zero state for ``batch_shape`` streams of input at ``rate_hz`` (``None``: the model's
+    training rate, ``aug.training_rate_hz``). ``substeps``/``allow_rate_mismatch``: see
+    :func:`plan_rate` (run against ``aug.training_rate_hz``)."""
+    rate, k, n = _plan(aug, rate_hz, substeps, allow_rate_mismatch)
+    return _zero_state(aug, tuple(batch_shape), rate, k, n)
+
+
+def zero_carry(num_layers: int, hidden: int, batch_shape: tuple[int, ...] = (), dtype=jnp.float32) -> tuple:
+    """The zero LSTM state in the network's layout (:class:`~humar_jax.augmenter.net.AugmenterLSTM`):
+    per layer ``(h, c)``, each ``(*batch_shape, hidden)``. Streaming and training both start here."""
+    zeros = jnp.zeros((*batch_shape, hidden), dtype)
+    return tuple((zeros, zeros) for _ in range(num_layers))
+
+
+def _pack(carry) -> jax.Array:
+    """Per-layer ``(h, c)`` -> one array ``(L, 2, ..., H)``."""
+    return jnp.stack([jnp.stack(hc) for hc in carry])
 
 
 def _zero_state(aug, batch_shape: tuple[int, ...], rate_hz: float, substeps: int, stride: int = 1) -> StreamState:
     """:func:`init_state` without the rate check (also traced inside kernels)."""
-    lstm = tuple(jnp.zeros((p.num_layers, 2, *batch_shape, p.hidden), jnp.float32) for p in aug.parts)
+    lstm = tuple(_pack(zero_carry(p.num_layers, p.hidden, batch_shape)) for p in aug.parts)
     x_prev = None
     if substeps > 1:
         x_prev = tuple(jnp.full((*batch_shape, p.mean.shape[-1]), jnp.nan, jnp.float32) for p in aug.parts)
@@ -173,37 +205,46 @@ def _zero_state(aug, batch_shape: tuple[int, ...], rate_hz: float, substeps: int
 # ----------------------------------------------------------------------------------------------
 
 
-def _features(part, kp_model_m: jax.Array, mid_m: jax.Array, height_m, mass_kg):
-    """``(..., 26, 3)`` model-frame keypoints -> z-scored input ``(..., 3F + 2)``."""
-    idx = np.asarray(HALPE26.indices(part.feature_names))
-    rel = (kp_model_m[..., idx, :] - mid_m[..., None, :]) / height_m[..., None, None]
+def raw_features(kp_world_m, height_m, mass_kg, feature_names: tuple[str, ...]):
+    """The augmenter's input before z-scoring, the one definition (streaming and training):
+    ``kp_world_m (..., 26, 3)`` HALPE26 world Z-up metres -> ``(x (..., 3F + 2), mid_model_m (..., 3))``:
+    the model-frame (Y-up) keypoints ``feature_names`` relative to the mid-hip over the height,
+    then height and mass; ``mid_model_m`` is the mid-hip in the model frame. NumPy in, NumPy out
+    (its dtype kept); a JAX array (or tracer) in, JAX out. ``height_m``/``mass_kg``: scalars or ``(...)``."""
+    xp = jnp if isinstance(kp_world_m, jax.Array) else np
+    kp = yup_from_world(kp_world_m)
+    mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
+    h = xp.asarray(height_m, kp.dtype)
+    idx = np.asarray(HALPE26.indices(feature_names))
+    rel = (kp[..., idx, :] - mid[..., None, :]) / h[..., None, None]
     batch = rel.shape[:-2]
-    x = jnp.concatenate(
+    x = xp.concatenate(
         [
             rel.reshape(*batch, 3 * len(idx)),
-            jnp.broadcast_to(height_m, batch)[..., None],
-            jnp.broadcast_to(mass_kg, batch)[..., None],
+            xp.broadcast_to(h, batch)[..., None],
+            xp.broadcast_to(xp.asarray(mass_kg, kp.dtype), batch)[..., None],
         ],
         axis=-1,
     )
-    return (x - part.mean) / part.std
+    return x, mid
 
 
 def _lstm(part, packed, x):
     """One LSTM step of ``part`` on the packed state ``(L, 2, ..., H)``: ``-> (packed, y (..., 3R))``."""
     carry = tuple((packed[i, 0], packed[i, 1]) for i in range(part.num_layers))
     new_carry, y = part.net.apply({"params": part.params}, carry, x)
-    return jnp.stack([jnp.stack(hc) for hc in new_carry]), y
+    return _pack(new_carry), y
 
 
-def _part_step(part, packed, x_prev, substeps: int, commit, kp_model_m, mid_m, height_m, mass_kg):
+def _part_step(part, packed, x_prev, substeps: int, commit, kp_world_m, height_m, mass_kg):
     """One input frame of one part: ``substeps`` LSTM steps (see the module docstring), kept only
     where the input is valid and ``commit`` (``None``: always; else a traced bool, False = peek).
 
     Returns ``(packed, x_prev, markers_model_m (..., R, 3), valid (...,))``. The LSTM state is one
     array per part rather than 2L small ones: fewer buffers per call (about 20 us per frame on CPU).
     """
-    x = _features(part, kp_model_m, mid_m, height_m, mass_kg)
+    x_raw, mid_m = raw_features(kp_world_m, height_m, mass_kg, part.feature_names)
+    x = (x_raw - part.mean) / part.std
     valid = jnp.all(jnp.isfinite(x), axis=-1)
     x_safe = jnp.where(valid[..., None], x, 0.0)
     if substeps == 1:
@@ -223,7 +264,7 @@ def _part_step(part, packed, x_prev, substeps: int, commit, kp_model_m, mid_m, h
     y = y.reshape(*y.shape[:-1], len(part.response_names), 3)
     markers = y * height_m[..., None, None] + mid_m[..., None, :]
     markers = jnp.where(valid[..., None, None], markers, jnp.nan)
-    return new_packed, x_prev, markers, valid
+    return new_packed, x_prev, world_from_yup(markers), valid
 
 
 @full_f32
@@ -234,13 +275,11 @@ def _step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
     batch = kp_world_m.shape[:-2]
     height_m = jnp.broadcast_to(jnp.asarray(height_m, dtype), batch)
     mass_kg = jnp.broadcast_to(jnp.asarray(mass_kg, dtype), batch)
-    kp = yup_from_world(kp_world_m)
-    mid = 0.5 * (kp[..., _RHIP, :] + kp[..., _LHIP, :])
     prevs = state.x_prev if state.x_prev is not None else (None,) * len(aug.parts)
     commit = None if state.phase is None else state.phase == 0
     lstm, x_prev, outs, flags = [], [], [], []
     for part, packed, prev in zip(aug.parts, state.lstm, prevs):
-        c, xp, m, v = _part_step(part, packed, prev, state.substeps, commit, kp, mid, height_m, mass_kg)
+        c, xp, m, v = _part_step(part, packed, prev, state.substeps, commit, kp_world_m, height_m, mass_kg)
         lstm.append(c)
         x_prev.append(xp)
         outs.append(m)
@@ -248,7 +287,7 @@ def _step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
     phase = None if state.phase is None else (state.phase + 1) % state.stride
     new = StreamState(tuple(lstm), tuple(x_prev) if state.x_prev is not None else None, phase,
                       state.rate_hz, state.substeps, state.stride)
-    return new, world_from_yup(jnp.concatenate(outs, axis=-2)), jnp.stack(flags, axis=-1)
+    return new, jnp.concatenate(outs, axis=-2), jnp.stack(flags, axis=-1)
 
 
 @jax.jit
@@ -279,8 +318,8 @@ def _window_chunk_jit(aug, windows_tm, height_m, mass_kg, rate_hz: float, subste
 
 
 def _sequence_jit(aug, kp_seq_world_m, height_m, mass_kg):
-    """Benchmark helper (whole sequence at the training rate, time axis ``-3``, one compile per
-    length): ``-> (state, markers (..., T, M, 3), valid (..., T, P))``."""
+    """Benchmark helper, private (``experiments/`` import it from here): whole sequence at the
+    model's training rate, time axis ``-3``, one compile per length: ``-> (state, markers (..., T, M, 3), valid (..., T, P))``."""
     kp = jnp.asarray(kp_seq_world_m, jnp.float32)
     state, (m, f) = _chunk_jit(aug, init_state(aug, kp.shape[:-3]), jnp.moveaxis(kp, -3, 0), height_m, mass_kg)
     return state, jnp.moveaxis(m, 0, -3), jnp.moveaxis(f, 0, -2)
@@ -335,7 +374,8 @@ def augment_sequence(aug, keypoints_world_m, height_m, mass_kg, return_valid: bo
                      rate_hz: float | None = None, substeps: int | None = None, allow_rate_mismatch: bool = False):
     """Whole sequence ``(..., T, 26, 3)`` at ``rate_hz`` -> markers ``(..., T, 43, 3)`` (NumPy),
     from a zero state; equal to streaming :func:`step` frame by frame. ``rate_hz=None`` means the
-    training rate (60 Hz); ``substeps``/``allow_rate_mismatch``: see :func:`plan_rate`."""
+    model's training rate (``aug.training_rate_hz``); ``substeps``/``allow_rate_mismatch``: see
+    :func:`plan_rate`."""
     _check_kp(keypoints_world_m, 1)
     h, m = _subject_arrays(height_m, mass_kg)
     kp = np.asarray(keypoints_world_m, np.float32)
@@ -364,11 +404,10 @@ def augment_windowed(aug, keypoints_world_m, height_m, mass_kg, window: int = 30
         raise ValueError(f"window must be >= 1 frame, got {window}")
     h, m = _subject_arrays(height_m, mass_kg)
     kp = np.asarray(keypoints_world_m, np.float32)
-    k, n = plan_rate(rate_hz, substeps, allow_rate_mismatch)
+    rate, k, n = _plan(aug, rate_hz, substeps, allow_rate_mismatch)
     padded = np.concatenate([np.full((window - 1, *kp.shape[1:]), np.nan, np.float32), kp])
     # (T, 26, 3, W) view, then (T, W, 26, 3): window t ends at frame t; chunks copy only themselves
     windows = np.moveaxis(np.lib.stride_tricks.sliding_window_view(padded, window, axis=0), -1, 1)
-    rate = TRAINING_RATE_HZ if rate_hz is None else float(rate_hz)
 
     def kernel(_, w):  # w (C, W, 26, 3)
         return None, _window_chunk_jit(aug, np.moveaxis(w, 1, 0), h, m, rate_hz=rate, substeps=k, stride=n)

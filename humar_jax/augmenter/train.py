@@ -11,6 +11,13 @@ the mean squared error of those outputs (NaN targets masked). Training draws ran
 from a zero state, exactly as streaming inference does. The best validation checkpoint is kept
 (flax serialization + a JSON description) and can be used wherever the installed model is:
 ``load_trained(path)`` returns an :class:`~humar_jax.augmenter.net.Augmenter`.
+
+**Rate.** A model learns the time scale of its training data: one LSTM step per training frame.
+:func:`pairs_from_trc` keeps the TRCs' ``DataRate`` (refusing files whose rates differ),
+:func:`save_checkpoint` writes it as ``training_rate_hz`` and :func:`load_trained` gives it to the
+:class:`~humar_jax.augmenter.net.Augmenter`, whose input-rate adaptation (``plan_rate``) then aims
+at that rate. A checkpoint without the key (written before it existed) loads as
+:data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ` (60 Hz), what those versions assumed.
 """
 
 from __future__ import annotations
@@ -32,8 +39,8 @@ from humar_jax.augmenter import stream as S
 from humar_jax.chunks import scan_chunks
 from humar_jax.conventions import yup_from_world
 from humar_jax import interrupts
-from humar_jax.safe_io import atomic_write, write_text
-from humar_jax.validate import check_count, check_range, check_subject
+from humar_jax.safe_io import staged
+from humar_jax.validate import check_count, check_range, check_rate_hz, check_subject
 from humar_jax.io.trc import read_trc_world
 from humar_jax.errors import ConfigError, InputFileError
 from humar_jax.skeletons import HALPE26
@@ -73,17 +80,21 @@ def default_config() -> TrainConfig:
 
 @dataclass(frozen=True)
 class Pairs:
-    """Training pairs: per trial, keypoints ``(T_i, 26, 3)`` and markers ``(T_i, R, 3)``, world metres."""
+    """Training pairs: per trial, keypoints ``(T_i, 26, 3)`` and markers ``(T_i, R, 3)``, world
+    metres, all sampled at ``rate_hz`` (the trained model's ``training_rate_hz``)."""
 
     keypoints_world_m: tuple[np.ndarray, ...]
     markers_world_m: tuple[np.ndarray, ...]
     height_m: tuple[float, ...]
     mass_kg: tuple[float, ...]
     marker_names: tuple[str, ...]
+    rate_hz: float = A.TRAINING_RATE_HZ
 
 
-def pairs_from_arrays(keypoints_world_m, markers_world_m, height_m, mass_kg, marker_names) -> Pairs:
-    """Build :class:`Pairs` from lists of arrays (one entry per trial), checking shapes."""
+def pairs_from_arrays(keypoints_world_m, markers_world_m, height_m, mass_kg, marker_names,
+                      rate_hz: float = A.TRAINING_RATE_HZ) -> Pairs:
+    """Build :class:`Pairs` from lists of arrays (one entry per trial, all at ``rate_hz``: give the
+    data's real frame rate), checking shapes."""
     kps = tuple(np.asarray(k, dtype=float) for k in keypoints_world_m)
     mks = tuple(np.asarray(m, dtype=float) for m in markers_world_m)
     if len(kps) != len(mks) or not kps:
@@ -98,16 +109,17 @@ def pairs_from_arrays(keypoints_world_m, markers_world_m, height_m, mass_kg, mar
         A.check_keypoint_scale(k, hs[i], source=f"training trial {i + 1}")
         if m.shape != (k.shape[0], len(marker_names), 3):
             raise ConfigError(f"markers {m.shape} do not match keypoints {k.shape} and {len(marker_names)} names")
-    return Pairs(kps, mks, hs, ms, tuple(marker_names))
+    return Pairs(kps, mks, hs, ms, tuple(marker_names), check_rate_hz("the training data's frame rate", rate_hz))
 
 
 def pairs_from_trc(keypoint_trcs, marker_trcs, height_m, mass_kg, marker_names=None, up: str | None = None) -> Pairs:
     """Read trials of (keypoint TRC, marker TRC); both may be the same file.
 
     ``marker_names`` defaults to every marker of the first marker TRC that is not a keypoint name.
-    Frames are paired by index; both files of a trial must have the same number of frames.
+    Frames are paired by index; both files of a trial must have the same number of frames, and
+    every file the same ``DataRate`` (kept in :attr:`Pairs.rate_hz`; resample first otherwise).
     """
-    kps, mks = [], []
+    kps, mks, rates = [], [], {}
     names = None if marker_names is None else tuple(marker_names)
     for kp_path, mk_path in zip(keypoint_trcs, marker_trcs, strict=True):
         ktrc, kp, _ = read_trc_world(kp_path, up, verify_up=True)
@@ -119,6 +131,12 @@ def pairs_from_trc(keypoint_trcs, marker_trcs, height_m, mass_kg, marker_names=N
             raise InputFileError(f"{mk_path} lacks markers {', '.join(missing)}")
         if ktrc.num_frames != mtrc.num_frames:
             raise InputFileError(f"{kp_path} has {ktrc.num_frames} frames but {mk_path} has {mtrc.num_frames}")
+        for path, trc in ((kp_path, ktrc), (mk_path, mtrc)):
+            rates.setdefault(float(trc.rate_hz), str(path))
+        if len(rates) > 1:
+            (r0, p0), (r1, p1) = list(rates.items())[:2]
+            raise InputFileError(f"the training TRCs have different DataRates: {p0} is {r0:g} Hz but {p1} is {r1:g} Hz; "
+                                 "a model learns one time scale, so resample them to one rate first")
         kps.append(A.halpe26_from_named(ktrc.names, kp, ()))
         mks.append(mk[:, [mtrc.names.index(n) for n in names]])
     if not names:
@@ -126,28 +144,17 @@ def pairs_from_trc(keypoint_trcs, marker_trcs, height_m, mass_kg, marker_names=N
     n = len(kps)
     hs = np.broadcast_to(np.asarray(height_m, float), (n,)) if np.ndim(height_m) == 0 or len(height_m) == 1 else height_m
     ms = np.broadcast_to(np.asarray(mass_kg, float), (n,)) if np.ndim(mass_kg) == 0 or len(mass_kg) == 1 else mass_kg
-    return pairs_from_arrays(kps, mks, np.ravel(hs), np.ravel(ms), names)
+    return pairs_from_arrays(kps, mks, np.ravel(hs), np.ravel(ms), names, rate_hz=next(iter(rates)))
 
 
 # ----------------------------------------------------------------------------------------------
-
-
-def raw_features(kp_world_m: np.ndarray, height_m: float, mass_kg: float, feature_names: tuple[str, ...]):
-    """NumPy twin of the augmenter's input, before z-scoring: ``kp_world_m (T, 26, 3)`` HALPE26 ->
-    ``(x (T, 3F+2), mid_model_m (T, 3))``: model-frame keypoints relative to the mid-hip over height,
-    then height and mass; ``mid_model_m`` is the mid-hip in the model frame."""
-    kp_m = yup_from_world(kp_world_m)
-    mid = 0.5 * (kp_m[:, HALPE26.index("RHip")] + kp_m[:, HALPE26.index("LHip")])
-    x = ((kp_m[:, HALPE26.indices(feature_names)] - mid[:, None]) / height_m).reshape(len(kp_m), -1)
-    x = np.concatenate([x, np.full((len(x), 1), height_m), np.full((len(x), 1), mass_kg)], axis=1)
-    return x, mid
 
 
 def _raw_io(pairs: Pairs, feature_names: tuple[str, ...]):
     """Per trial: un-normalised inputs ``(T, 3F+2)`` and targets ``(T, 3R)`` in the model frame."""
     out = []
     for kp, mk, h, m in zip(pairs.keypoints_world_m, pairs.markers_world_m, pairs.height_m, pairs.mass_kg):
-        x, mid = raw_features(kp, h, m, feature_names)
+        x, mid = S.raw_features(kp, h, m, feature_names)  # the streaming input, in NumPy float64
         y = ((yup_from_world(mk) - mid[:, None]) / h).reshape(len(kp), -1)
         out.append((x, y))
     return out
@@ -184,15 +191,11 @@ def _masked_run(net, params, carry, x, y):
     return carry, jnp.sum(err**2, axis=(0, 2)), jnp.sum(mask, axis=(0, 2))
 
 
-def _zero_carry(net, batch: int, dtype=jnp.float32):
-    zeros = jnp.zeros((batch, net.hidden), dtype)
-    return tuple((zeros, zeros) for _ in range(net.num_layers))
-
-
 @full_f32
 def _loss_fn(net, params, x, y):
     """Masked MSE of a ``(B, W, D)`` batch run from a zero state."""
-    _, sse, n = _masked_run(net, params, _zero_carry(net, x.shape[0], x.dtype), x, y)
+    zero = S.zero_carry(net.num_layers, net.hidden, (x.shape[0],), x.dtype)
+    _, sse, n = _masked_run(net, params, zero, x, y)
     return jnp.sum(sse) / jnp.maximum(jnp.sum(n), 1)
 
 
@@ -213,8 +216,8 @@ def validation_loss(net, params, segments) -> float:
     tot, cnt = 0.0, 0
     for x, y in segments:
         xy = (np.asarray(x, np.float32), np.asarray(y, np.float32))
-        _, (sse, n) = scan_chunks(lambda c, v: _val_chunk(net, params, c, v), _zero_carry(net, 1), xy,
-                                  S.CHUNK_FRAMES, np.nan, S.MIN_CHUNK_FRAMES)
+        zero = S.zero_carry(net.num_layers, net.hidden, (1,))
+        _, (sse, n) = scan_chunks(lambda c, v: _val_chunk(net, params, c, v), zero, xy, S.CHUNK_FRAMES, np.nan, S.MIN_CHUNK_FRAMES)
         if sse is not None:
             tot += float(np.sum(sse, dtype=np.float64))
             cnt += int(np.sum(n))
@@ -245,7 +248,9 @@ def train(
 
     ``history`` is a dict of per-epoch lists ``train_loss``, ``val_loss`` (normalised MSE) and
     ``val_rmse_mm``. With ``checkpoint_dir``, ``best.msgpack``/``best.json`` (lowest validation loss)
-    and ``last.msgpack``/``last.json`` are written there every epoch.
+    and ``last.msgpack``/``last.json`` are written there every epoch, recording ``pairs.rate_hz``
+    as the model's ``training_rate_hz``. In memory, run the part at its rate with
+    ``Augmenter((part,), training_rate_hz=pairs.rate_hz)``.
     """
     config = config or default_config()
     feature_names = tuple(feature_names)
@@ -269,7 +274,7 @@ def train(
         raise ConfigError(f"training trials are too short for windows of {config.window} frames")
     net = A.AugmenterLSTM(config.num_layers, 3 * len(pairs.marker_names), config.hidden)
     key = jax.random.PRNGKey(config.seed)
-    params = net.init(key, _zero_carry(net, 1), jnp.zeros((1, x_all.shape[1])))["params"]
+    params = net.init(key, S.zero_carry(net.num_layers, net.hidden, (1,)), jnp.zeros((1, x_all.shape[1])))["params"]
     opt_state = _OPTIMISER.init(params)
     opt_state[1].hyperparams["learning_rate"] = jnp.asarray(config.learning_rate, jnp.float32)
     rng = np.random.default_rng(config.seed)
@@ -306,11 +311,11 @@ def train(
         bar.set_postfix(train=f"{tl:.2e}", val=f"{vl:.2e}", rmse_mm=f"{history['val_rmse_mm'][-1]:.1f}")
         part = _make_part(params, mean, std, name, feature_names, pairs.marker_names, config)
         if ckpt is not None:
-            save_checkpoint(ckpt / "last", part, history)
+            save_checkpoint(ckpt / "last", part, history, pairs.rate_hz)
             score = vl if math.isfinite(vl) else tl
             if score < best:
                 best = score
-                save_checkpoint(ckpt / "best", part, history)
+                save_checkpoint(ckpt / "best", part, history, pairs.rate_hz)
     return _make_part(params, mean, std, name, feature_names, pairs.marker_names, config), history
 
 
@@ -327,26 +332,32 @@ def _make_part(params, mean, std, name, feature_names, marker_names, config) -> 
     )
 
 
-def save_checkpoint(stem: str | Path, part: A.AugmenterPart, history: dict | None = None) -> Path:
-    """Write ``stem.msgpack`` (params, mean, std) and ``stem.json`` (names, architecture, history)."""
+def save_checkpoint(stem: str | Path, part: A.AugmenterPart, history: dict | None = None,
+                    training_rate_hz: float = A.TRAINING_RATE_HZ) -> Path:
+    """Write ``stem.msgpack`` (params, mean, std) and ``stem.json`` (names, architecture, the
+    training data's frame rate ``training_rate_hz``, history): both or neither (one staged write)."""
     stem = Path(stem)
     state = {"params": jax.tree.map(np.asarray, part.params), "mean": np.asarray(part.mean), "std": np.asarray(part.std)}
-    with atomic_write(stem.with_suffix(".msgpack"), "wb") as fh:
-        fh.write(serialization.to_bytes(state))
     meta = {
         "name": part.name,
         "feature_names": list(part.feature_names),
         "response_names": list(part.response_names),
         "num_layers": part.num_layers,
         "hidden": part.hidden,
+        "training_rate_hz": check_rate_hz("the training rate", training_rate_hz),
         "history": history or {},
     }
-    write_text(stem.with_suffix(".json"), json.dumps(meta, indent=1) + "\n")
+    with staged(stem.with_suffix(".msgpack"), stem.with_suffix(".json")) as (blob_tmp, meta_tmp):
+        blob_tmp.write_bytes(serialization.to_bytes(state))
+        meta_tmp.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
     return stem.with_suffix(".msgpack")
 
 
 def load_trained(path: str | Path) -> A.Augmenter:
-    """Load a checkpoint written by :func:`train` (``.msgpack`` path, its stem, or a folder with ``best``)."""
+    """Load a checkpoint written by :func:`train` (``.msgpack`` path, its stem, or a folder with ``best``).
+
+    The augmenter's ``training_rate_hz`` is the checkpoint's; one written before the key existed
+    loads as :data:`~humar_jax.augmenter.spec.TRAINING_RATE_HZ` (60 Hz), as those versions assumed."""
     p = Path(path)
     if p.is_dir():
         p = p / "best"
@@ -366,4 +377,5 @@ def load_trained(path: str | Path) -> A.Augmenter:
         num_layers=int(meta["num_layers"]),
         hidden=int(meta["hidden"]),
     )
-    return A.Augmenter(parts=(part,), source=str(stem))
+    rate = meta.get("training_rate_hz", A.TRAINING_RATE_HZ)
+    return A.Augmenter(parts=(part,), training_rate_hz=rate, source=str(stem))

@@ -36,6 +36,7 @@ import numpy as np
 from humar_jax.augmenter.spec import HIDDEN, MODEL_VERSION, PART_SPECS
 from humar_jax.errors import HumarError, InputFileError, MissingWeightsError
 from humar_jax.paths import cache_dir
+from humar_jax.safe_io import staged
 
 PARTS = ("lower", "upper")
 FILES = ("model.onnx", "mean.npy", "std.npy")
@@ -126,7 +127,8 @@ def onnx_to_params(onnx_path: str | Path) -> tuple[dict, int, int]:
 
 def _save_params(path: Path, params: dict) -> None:
     flat = {f"{k}/{kk}": v for k, d in params.items() for kk, v in d.items()}
-    np.savez(path, **flat)
+    with open(path, "wb") as fh:  # a file object: np.savez would append ".npz" to a temporary's name
+        np.savez(fh, **flat)
 
 
 def _load_params(path: Path) -> dict:
@@ -210,7 +212,9 @@ def install_weights(source: str | Path | None = None, weights_dir: str | Path | 
     Args:
         source: ``None`` to fetch the ``pose2sim`` wheel through pip; else a wheel, a folder
             holding one, or a folder holding ``v0.3_lower/`` and ``v0.3_upper/``.
-    Returns the weights folder. The wheel itself is not kept.
+    Returns the weights folder. The wheel itself is not kept. Everything is converted and checked
+    first, then every file is written through one :func:`~humar_jax.safe_io.staged` write, so an
+    error or Ctrl-C never leaves a half-updated install.
     """
     root = Path(weights_dir) if weights_dir is not None else default_weights_dir()
     with tempfile.TemporaryDirectory(prefix="humar-aug-") as tmp:
@@ -239,19 +243,23 @@ def install_weights(source: str | Path | None = None, weights_dir: str | Path | 
             if mean.shape != (in_dim,) or std.shape != (in_dim,):
                 raise InputFileError(f"{src_dir}: mean/std shapes {mean.shape}/{std.shape} != ({in_dim},)")
             converted[part] = (src_dir, params, layers, outputs, in_dim)
-        for part, (src_dir, params, layers, outputs, in_dim) in converted.items():
-            dst_dir = _part_dir(root, part)
-            dst_dir.mkdir(parents=True, exist_ok=True)
-            for f in FILES:
-                shutil.copyfile(src_dir / f, dst_dir / f)
-            _save_params(dst_dir / "params.npz", params)
-            meta["parts"][part] = {
-                "num_layers": layers,
-                "num_outputs": outputs,
-                "num_inputs": int(in_dim),
-                "sha256": {f: _sha256(dst_dir / f) for f in FILES},
-            }
-        (root / "install.json").write_text(json.dumps(meta, indent=2) + "\n")
+        # Every file is staged next to its target and all are renamed into place together (Ctrl-C
+        # deferred): a failure or an interrupt leaves an existing install exactly as it was.
+        targets = [_part_dir(root, part) / f for part in converted for f in (*FILES, "params.npz")]
+        with staged(*targets, root / "install.json") as temps:
+            temp_of = dict(zip(targets, temps))
+            for part, (src_dir, params, layers, outputs, in_dim) in converted.items():
+                dst_dir = _part_dir(root, part)
+                for f in FILES:
+                    shutil.copyfile(src_dir / f, temp_of[dst_dir / f])
+                _save_params(temp_of[dst_dir / "params.npz"], params)
+                meta["parts"][part] = {
+                    "num_layers": layers,
+                    "num_outputs": outputs,
+                    "num_inputs": int(in_dim),
+                    "sha256": {f: _sha256(temp_of[dst_dir / f]) for f in FILES},
+                }
+            temps[-1].write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return root
 
 

@@ -30,10 +30,12 @@ def register(parser: argparse.ArgumentParser) -> None:
                         "real-time mode, N = 30) instead of streaming; 0 = streaming (default)")
     parser.add_argument("--substeps", type=int, default=0, metavar="K",
                         help="LSTM steps per input frame; 0 (default) = automatic from the TRC's DataRate so that "
-                        "the network runs near the 60 Hz it was trained at (6 at 10 Hz, 2 at 30 Hz, 1 at 60 Hz); "
-                        "1 = no rate adaptation")
+                        "the network runs near the rate it was trained at (60 Hz for the installed model: 6 at "
+                        "10 Hz, 2 at 30 Hz, 1 at 60 Hz; a --model checkpoint's own rate); 1 = no rate adaptation "
+                        "(one step per frame, the plain behaviour)")
     parser.add_argument("--allow-rate-mismatch", action="store_true",
-                        help="run even where --substeps leaves the network far from 60 Hz (a warning instead of an error)")
+                        help="run even where --substeps leaves the network far from its training rate (a warning "
+                        "instead of an error)")
     parser.add_argument("--model", default=None, help="a checkpoint from `humar augmenter train` instead of the installed model")
     parser.add_argument("--weights", default=None, help="folder of installed weights (default: the user cache)")
     parser.set_defaults(func=run)
@@ -43,12 +45,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from humar_jax.augmenter import net as A
-    from humar_jax.validate import check_subject
-    from humar_jax.io.trc import read_trc_world, write_trc
-
     from humar_jax.errors import ConfigError
+    from humar_jax.io.trc import read_trc_world, write_trc
     from humar_jax.safe_io import check_outputs
-    from humar_jax.validate import check_count
+    from humar_jax.validate import check_count, check_subject
 
     check_subject(args.height, args.mass)  # before any loading: a unit slip fails fast
     check_count("--window", args.window, 0, MAX_WINDOW, "0 streams; OpenCap's real-time mode uses 30")
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
                           f"network steps, more than the {MAX_WINDOW_STEPS:.0e} allowed; use a smaller --window "
                           "or split the trial")
     rate = dict(rate_hz=trc.rate_hz, substeps=args.substeps or None, allow_rate_mismatch=args.allow_rate_mismatch)
-    substeps, stride = A.plan_rate(**rate)  # refuses (or warns, once) before any work where the rate is far off
+    substeps, stride = A.plan_rate(**rate, training_rate_hz=aug.training_rate_hz)  # refuses (or warns, once) before any work where the rate is far off
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", A.AugmenterRateWarning)
         if args.window > 0:

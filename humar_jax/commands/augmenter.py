@@ -72,8 +72,9 @@ def run_train(args: argparse.Namespace) -> int:
     config = dataclasses.replace(T.default_config(), **{k: v for k, v in overrides.items() if v is not None})
     from humar_jax.safe_io import check_outputs
 
+    out = Path(args.out)
     check_outputs({"--keypoints": args.keypoints, "--markers": args.markers},
-                  {"--out": Path(args.out) / "best.msgpack"})
+                  {f"--out ({f})": out / f for f in ("best.msgpack", "best.json", "last.msgpack", "last.json")})
     pairs = T.pairs_from_trc(args.keypoints, args.markers, args.height, args.mass, responses, args.up)
     _, history = T.train(pairs, features, config, checkpoint_dir=args.out, name="custom")
     scored = [(v, r) for v, r in zip(history["val_loss"], history["val_rmse_mm"]) if v == v]  # drop NaN
