@@ -6,10 +6,14 @@ last one with a fill value, calls ``carry, ys = kernel(carry, xs_chunk)`` on eac
 (carrying the kernel's state between calls) and returns the outputs of the real frames only. Used
 by the augmenter (sequences, windows, training validation), ``humar ik`` and ``humar triangulate``.
 
-Padding is trailing, so the outputs of real frames never depend on padded frames as long as the
-kernel is causal (its output at frame ``t`` depends on frames ``<= t`` only). The carry returned
-after the last chunk has seen the padded frames: exact for kernels that leave their state alone
-on missing input (the augmenter holds its LSTM state on NaN keypoints), approximate otherwise.
+Padding is trailing and only the last chunk is padded, so every real frame runs from the exact
+carry and, for a causal kernel (output at frame ``t`` depends on frames ``<= t`` only), its output
+never depends on padded frames. The carry *returned* after the last chunk has also seen the padded
+frames: it equals the unpadded carry only for kernels whose whole state ignores fill input. The
+augmenter's does not quite: it holds its LSTM state and previous input on NaN keypoints, but its
+stride phase (input from 96 Hz at a 60 Hz training rate) counts every frame, padded ones included.
+Every caller here (augmenter sequences and windows, training validation, ``run_ik``, ``humar
+triangulate``) discards that final carry, so their results are exact.
 
 Chunk lengths: with ``min_frames`` set, a sequence of ``n <= chunk_frames`` frames runs as one
 chunk of the next power of two ``>= max(n, min_frames)`` (at most twice the work, and only

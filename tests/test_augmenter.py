@@ -326,3 +326,66 @@ def test_keypoint_scale_check_against_height(demo_kp, walk_kp):
         A.check_keypoint_scale(demo_kp * 1000.0, H_DEMO)
     with pytest.raises(HumarError, match="height is wrong"):
         A.check_keypoint_scale(demo_kp, 0.6)  # a 0.6 m subject with an adult's trunk
+
+
+def _tree_bytes(root):
+    return {p.relative_to(root): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_interrupted_install_leaves_the_old_install_whole(weights_dir, tmp_path, monkeypatch):
+    from humar_jax.augmenter import weights as W
+    from humar_jax.errors import OutputFileError
+
+    dst = tmp_path / "w"
+    install_weights(weights_dir, dst)
+    before = _tree_bytes(dst)
+    assert len(before) == 9  # 2 x (model.onnx, mean.npy, std.npy, params.npz) + install.json
+    (dst / "install.json").write_text('{"older": true}\n')  # mark the old install
+    before = _tree_bytes(dst)
+    calls, save = [], W._save_params
+
+    def fail_second(path, params):  # the upper part's params.npz: after the lower part's files
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device", str(path))
+        save(path, params)
+
+    monkeypatch.setattr(W, "_save_params", fail_second)
+    with pytest.raises(OutputFileError, match="disk is full"):
+        install_weights(weights_dir, dst)
+    assert _tree_bytes(dst) == before  # nothing replaced, no temporaries left
+    monkeypatch.setattr(W, "_save_params", lambda path, params: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        install_weights(weights_dir, dst)
+    assert _tree_bytes(dst) == before
+
+
+def test_checkpoint_is_written_whole_or_not_at_all(tmp_path):
+    import json
+
+    import jax
+
+    from humar_jax.augmenter import train as T
+
+    net = A.AugmenterLSTM(num_layers=1, num_outputs=3, hidden=4)
+    params = net.init(jax.random.PRNGKey(0), ((jnp.zeros((1, 4)), jnp.zeros((1, 4))),), jnp.zeros((1, 5)))["params"]
+    part = A.AugmenterPart(params=params, mean=jnp.zeros(5), std=jnp.ones(5), name="p", feature_names=("Neck",),
+                           response_names=("x",), num_layers=1, hidden=4)
+    T.save_checkpoint(tmp_path / "best", part, {"loss": [1.0]}, 25.0)
+    before = _tree_bytes(tmp_path)
+    assert json.loads((tmp_path / "best.json").read_text())["training_rate_hz"] == 25.0
+    with pytest.raises(TypeError):  # the JSON fails after the msgpack was written (to its temporary)
+        T.save_checkpoint(tmp_path / "best", part, {"loss": [object()]}, 25.0)
+    assert _tree_bytes(tmp_path) == before
+    assert T.load_trained(tmp_path).training_rate_hz == 25.0
+
+
+def test_train_cli_checks_every_output_before_work(shared_data, tmp_path, capsys):
+    walk = require(shared_data / WALK)
+    out = tmp_path / "ck"
+    (out / "last.json").mkdir(parents=True)  # a folder where a checkpoint file goes
+    rc = cli_main(["augmenter", "train", "--keypoints", str(walk), "--markers", str(walk), "--height", str(H_WALK),
+                   "--mass", str(M_WALK), "--features", "upper", "--epochs", "1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("error:") and "last.json" in err and len(err.strip().splitlines()) == 1
+    assert not (out / "best.msgpack").exists()

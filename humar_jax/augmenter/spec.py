@@ -1,6 +1,8 @@
 """What the OpenCap v0.3 marker augmenter is, independent of how it runs: its version, its parts'
-input keypoints, output markers and depth. Pure data (no JAX, no Flax), so the weight installer,
-the network and the body model can all read it without importing one another."""
+input keypoints, output markers and depth. Pure data (no JAX, no Flax), so the weight installer
+and the network read it without importing one another. (The body model, a lower layer, never
+imports the augmenter: it keeps its own marker list, which a test checks against
+:data:`AUGMENTED_MARKERS`.)"""
 
 from __future__ import annotations
 
@@ -39,7 +41,8 @@ PART_SPECS: dict[str, tuple[tuple[str, ...], tuple[str, ...], int]] = {
     "upper": (UPPER_FEATURES, UPPER_RESPONSES, UPPER_LAYERS),
 }
 
-#: The rate OpenCap's augmenter was trained at (Hz). stanfordnmbl/marker-enhancer, the training
+#: The rate OpenCap's augmenter was trained at (Hz): the ``training_rate_hz`` of the installed
+#: model, and of checkpoints that do not record one. stanfordnmbl/marker-enhancer, the training
 #: code of these models ("The LSTM model is the default model used in OpenCap (v0.3)"):
 #: ``train_lstm_linear.py`` "Default sampling frequency is 60Hz" (``default_sf = 60``), every
 #: dataset resampled to it except one body-model dataset at 100 Hz (``settings.py``,

@@ -217,7 +217,8 @@ def validation_loss(net, params, segments) -> float:
     for x, y in segments:
         xy = (np.asarray(x, np.float32), np.asarray(y, np.float32))
         zero = S.zero_carry(net.num_layers, net.hidden, (1,))
-        _, (sse, n) = scan_chunks(lambda c, v: _val_chunk(net, params, c, v), zero, xy, S.CHUNK_FRAMES, np.nan, S.MIN_CHUNK_FRAMES)
+        _, (sse, n) = scan_chunks(lambda c, v: _val_chunk(net, params, c, v), zero, xy,
+                                  S.CHUNK_FRAMES, np.nan, S.MIN_CHUNK_FRAMES)
         if sse is not None:
             tot += float(np.sum(sse, dtype=np.float64))
             cnt += int(np.sum(n))
