@@ -55,10 +55,10 @@ class DemoConfig:
     static_s: float = 1.0
 
     def validate(self) -> None:
-        from humar_jax.validate import check_range, check_seed
+        from humar_jax.validate import check_range, check_rate_hz, check_seed
 
         check_range("--duration-s", self.duration_s, 12.0, MAX_DURATION_S, "12 s holds one cued action")
-        check_range("--rate-hz", self.rate_hz, 10.0, 60.0)
+        check_rate_hz("--rate-hz", self.rate_hz, 10.0, 60.0)
         check_range("--static-s", self.static_s, 0.2, 2.0)
         check_seed("--seed", self.seed)
 

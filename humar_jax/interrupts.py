@@ -8,9 +8,10 @@ later (after the callback returned), and anywhere else it raises. Should a raise
 (another callback, a ``__del__``), the record stays and :func:`checkpoint`, called between units of
 work, raises it.
 
-:func:`deferred` holds an interrupt back while outputs are renamed into place (all or none), and
-:func:`done` marks a command's outputs complete: a Ctrl-C after that no longer turns a finished
-command into exit 130.
+:func:`deferred` holds an interrupt back while outputs are renamed into place (all or none) and
+leaves it to the next checkpoint once they are (so exit 130 never claims that outputs already
+replaced were not), and :func:`done` marks a command's outputs complete: a Ctrl-C after that no
+longer turns a finished command into exit 130.
 """
 
 from __future__ import annotations
@@ -96,14 +97,18 @@ def checkpoint() -> None:
 
 @contextlib.contextmanager
 def deferred():
-    """Hold Ctrl-C back inside the block (a commit: renames that must happen all or none); an
-    interrupt received meanwhile is raised when the block ends."""
+    """Hold Ctrl-C back inside the block (a commit: renames that must happen all or none).
+
+    An interrupt received meanwhile stays recorded when the block ends: raising it there would
+    report "nothing was written" for outputs that were just replaced. It is raised at the next
+    :func:`checkpoint` (the next unit of work, of which nothing is written yet); with no further
+    checkpoint the command finishes, its outputs complete. A Ctrl-C pressed after the block is
+    raised at once, as usual."""
     _state.deferred += 1
     try:
         yield
     finally:
         _state.deferred -= 1
-    checkpoint()
 
 
 def done() -> None:

@@ -9,7 +9,9 @@
 * :func:`atomic_write` / :func:`staged` write to a temporary file in the target's folder, flush it
   to disk and rename it over the target: a failure (full disk, Ctrl-C) leaves the old file as it
   was and no temporary behind. :func:`staged` writes *all* outputs of a command before renaming
-  any, so a second output failing never leaves the first one half-updated.
+  any, so a second output failing never leaves the first one half-updated. Writers that stage
+  themselves (``write_trc`` through :func:`write_text`) may be handed one of :func:`staged`'s
+  temporaries: it is written directly (no second temporary) and errors name the real target.
 
 Every ``OSError`` becomes :class:`~humar_jax.errors.OutputFileError` naming the path and the cause.
 """
@@ -75,20 +77,28 @@ def _target(path) -> Path:
 
 
 def _writable_folder(path: Path) -> None:
-    """Refuse an output whose folder cannot be created or written (probed with a temporary file)."""
+    """Refuse an output file whose folder cannot be created or written."""
     path = _target(path)
-    folder = path.parent
+    probe_folder(path.parent, path)
+
+
+def probe_folder(folder, name=None) -> None:
+    """Refuse ``folder`` (to be written into; it may not exist yet) if it is a file or cannot be
+    created or written there, probed with a temporary file in its nearest existing ancestor.
+    Errors name ``name`` (default: the folder)."""
+    folder = Path(folder)
+    name = folder if name is None else name
     while not folder.exists():  # the writer creates missing folders; probe the nearest existing one
         if folder == folder.parent:
             break
         folder = folder.parent
     if not folder.is_dir():
-        raise OutputFileError(f"cannot write {path}: {folder} is a file, not a folder")
+        raise OutputFileError(f"cannot write {name}: {folder} is a file, not a folder")
     try:
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".humar-write-test-"):
             pass
     except OSError as exc:
-        raise write_error(path, exc) from None
+        raise write_error(name, exc) from None
 
 
 def _paths(value) -> list:
@@ -156,33 +166,53 @@ def _finish(tmp: Path, path: Path) -> None:
     os.replace(tmp, path)
 
 
+#: The temporaries of the :func:`staged` blocks now open (key -> the target each one replaces): a
+#: writer handed one of them writes it directly and names the target in its errors.
+_LIVE: dict[str, Path] = {}
+
+
 @contextlib.contextmanager
 def staged(*paths) -> Iterator[list[Path]]:
     """Temporary paths for ``paths`` (``None`` entries stay ``None``); when the block succeeds all are
     renamed into place together (Ctrl-C deferred meanwhile); on any error none is, and the temporaries
-    are removed. ``OSError`` inside the block becomes :class:`OutputFileError`."""
-    targets = [None if p is None else _target(p) for p in paths]
+    are removed. ``OSError`` inside the block becomes :class:`OutputFileError` naming the target.
+
+    A path that is itself a temporary of an enclosing ``staged`` (a writer that stages, called on it)
+    is yielded as it is: the enclosing block renames it, and errors name its target."""
+    targets: list[Path | None] = []
     temps: list[Path | None] = []
+    own: list[Path] = []  # the temporaries this block made (and renames, or removes)
     try:
-        for t in targets:
-            temps.append(None if t is None else _temp_for(t))
+        for p in paths:
+            outer = None if p is None else _LIVE.get(_key(p))
+            if p is None or outer is not None:
+                targets.append(outer)
+                temps.append(None if p is None else Path(p))
+                continue
+            target = _target(p)
+            tmp = _temp_for(target)
+            targets.append(target)
+            temps.append(tmp)
+            own.append(tmp)
+            _LIVE[_key(tmp)] = target
         current = None
         try:
             yield temps
-            with interrupts.deferred():
+            with interrupts.deferred():  # a Ctrl-C now is delivered after the renames, at the next checkpoint
                 for current, tmp in zip(targets, temps):
-                    if tmp is not None:
+                    if tmp in own:
                         _finish(tmp, current)
         except OSError as exc:
             if current is None:  # failed while writing: name the target of the temporary it names
-                by_temp = {str(tmp): t for tmp, t in zip(temps, targets) if tmp is not None}
-                current = by_temp.get(str(exc.filename), next(t for t in targets if t is not None))
+                by_temp = {_key(tmp): t for tmp, t in zip(temps, targets) if tmp is not None}
+                first = next((t for t in targets if t is not None), exc.filename)
+                current = by_temp.get(_key(exc.filename) if exc.filename else None, first)
             raise write_error(current, exc) from None
     finally:
-        for tmp in temps:
-            if tmp is not None:
-                with contextlib.suppress(OSError):
-                    tmp.unlink(missing_ok=True)
+        for tmp in own:
+            _LIVE.pop(_key(tmp), None)
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager

@@ -46,6 +46,10 @@ from humar_jax.precision import full_f32
 
 #: Largest number of view subsets evaluated for exclusion (2^V grows fast; Pose2Sim has no cap).
 MAX_SUBSETS = 4096
+#: Frames :func:`triangulate_sequence` triangulates per jitted call; shorter sequences (and the last
+#: chunk) are padded to a power of two of at least :data:`MIN_CHUNK_FRAMES`, so a few compilations
+#: serve any length.
+CHUNK_FRAMES, MIN_CHUNK_FRAMES = 256, 16
 
 
 @dataclass(frozen=True)
@@ -353,6 +357,27 @@ def triangulate(rig: cameras.CameraRig, uv_px, conf, config: TriangulationConfig
     if not math.isinf(config.max_spread_m):
         result = _spread_gate(result, config.max_spread_m)
     return result
+
+
+def triangulate_sequence(rig: cameras.CameraRig, uv_px, conf, config: TriangulationConfig = TriangulationConfig()
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`triangulate` a whole sequence in chunks of at most :data:`CHUNK_FRAMES` frames
+    (:func:`humar_jax.chunks.scan_chunks`: no recompilation per length, Ctrl-C checked between chunks).
+
+    Args:
+        uv_px: ``(T, V, K, 2)`` pixels; ``conf``: ``(T, V, K)`` confidences (padded frames get NaN / 0).
+    Returns:
+        NumPy ``(p_world_m (T, K, 3) float64, valid (T, K), reproj_px (T, K) float64, views_used (T, K, V))``.
+    """
+    from humar_jax.chunks import scan_chunks
+
+    def kernel(_, chunk):
+        res = triangulate(rig, chunk[0], chunk[1], config)
+        return None, (res.p_world_m, res.valid, res.reproj_px, res.views_used)
+
+    _, (p, valid, reproj, used) = scan_chunks(kernel, None, (np.asarray(uv_px), np.asarray(conf)), CHUNK_FRAMES,
+                                              (np.nan, 0.0), min_frames=MIN_CHUNK_FRAMES)
+    return p.astype(float), valid, reproj.astype(float), used
 
 
 @jax.jit

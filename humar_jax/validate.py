@@ -1,5 +1,5 @@
 """The one validation layer for values that come from users: subject size, rates, sizes, finite
-numbers (and, for files, :mod:`humar_jax.safe_io`). Each check raises a
+numbers, frame ranges (and, for files, :mod:`humar_jax.safe_io`). Each check raises a
 :class:`~humar_jax.errors.HumarError` whose message names the value, the accepted range and the fix,
 and runs *before* anything is allocated or computed. NumPy only (no JAX at import)."""
 
@@ -41,29 +41,37 @@ def check_subject(height_m, mass_kg) -> None:
             raise HumarError(f"subject {what} {bad:g} is outside [{lo:g}, {hi:g}]: give it in {hint}")
 
 
-def _number(name: str, value) -> float:
+def _number(name: str, value, error=ConfigError) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number, got {value!r}") from None
+        raise error(f"{name} must be a number, got {value!r}") from None
     if not np.isfinite(v):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+        raise error(f"{name} must be a finite number, got {value!r}")
     return v
 
 
-def check_rate_hz(name: str, value, lo: float = 1e-3, hi: float = 1e4) -> float:
-    """A frame rate: finite, positive and in ``[lo, hi]`` Hz; returns it as a float."""
-    v = _number(name, value)
-    if not lo <= v <= hi:
-        raise ConfigError(f"{name} must be a frame rate in [{lo:g}, {hi:g}] Hz, got {value!r}")
-    return v
+#: Frame rates accepted by default, Hz (narrower bounds where a command needs them).
+RATE_RANGE_HZ = (1e-3, 1e4)
 
 
-def check_range(name: str, value, lo: float = -np.inf, hi: float = np.inf, hint: str = "") -> float:
-    """A finite number in ``[lo, hi]`` (``inf`` bounds allowed); returns it as a float."""
-    v = _number(name, value)
+def check_rate_hz(name: str, value, lo: float = RATE_RANGE_HZ[0], hi: float = RATE_RANGE_HZ[1], hint: str = "",
+                  error=ConfigError) -> float:
+    """A frame rate: finite, positive and in ``[lo, hi]`` Hz; returns it as a float. The one rate check
+    (options, config fields and file headers: a file passes ``error=InputFileError``)."""
+    if not lo > 0:
+        raise ValueError(f"a frame rate's lower bound must be positive, got {lo!r}")
+    return check_range(name, value, lo, hi, hint, what="a frame rate", unit=" Hz", error=error)
+
+
+def check_range(name: str, value, lo: float = -np.inf, hi: float = np.inf, hint: str = "", what: str = "",
+                unit: str = "", error=ConfigError) -> float:
+    """A finite number in ``[lo, hi]`` (``inf`` bounds allowed); returns it as a float. The message reads
+    ``NAME must be [WHAT ]in [LO, HI][UNIT], got VALUE[; HINT]``."""
+    v = _number(name, value, error)
     if not lo <= v <= hi:
-        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}], got {value!r}" + (f"; {hint}" if hint else ""))
+        raise error(f"{name} must be {what + ' ' if what else ''}in [{lo:g}, {hi:g}]{unit}, got {value!r}"
+                    + (f"; {hint}" if hint else ""))
     return v
 
 
@@ -109,3 +117,19 @@ def check_seed(name: str, value) -> int:
     if not isinstance(value, (int, np.integer)) or not SEED_RANGE[0] <= value <= SEED_RANGE[1]:
         raise ConfigError(f"{name} must be a whole number in [0, 2**63 - 1], got {value!r}")
     return int(value)
+
+
+def parse_frame_range(text: str, n_frames: int, option: str = "--static") -> tuple[int, int]:
+    """``"A:B"`` (0-based, end exclusive; ``":B"``, ``"A:"`` allowed) -> ``(A, B)`` checked against
+    ``n_frames``; errors name the command-line ``option``."""
+    try:
+        a, b = text.split(":")
+        start = int(a) if a.strip() else 0
+        stop = int(b) if b.strip() else n_frames
+    except ValueError:
+        raise ConfigError(f"{option} must look like START:STOP (frames, e.g. 0:10), got {text!r}") from None
+    if start >= stop:
+        raise ConfigError(f"{option} {text} is empty: START must be below STOP (0-based, stop exclusive)")
+    if not 0 <= start < stop <= n_frames:
+        raise ConfigError(f"{option} {text} is outside the file's {n_frames} frames (0-based, stop exclusive)")
+    return start, stop

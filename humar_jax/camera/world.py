@@ -27,11 +27,14 @@ import numpy as np
 from humar_jax.camera.model import CameraRig, make_rig
 from humar_jax.conventions import R_world_from_up, canonical_up
 from humar_jax.errors import CalibrationError, ConfigError
+from humar_jax.validate import check_range
 
 #: A camera whose optical axis is farther than this from the horizontal "looks along the vertical".
 MAX_OPTICAL_AXIS_ELEVATION_DEG = 60.0
 #: A camera lower than this below ``z = 0`` (the floor, where known) means the world is not Z-up.
 BELOW_FLOOR_M = 0.1
+#: ``--floor``: a camera's lens height above the floor, m (1 cm up to a 50 m mast).
+FLOOR_RANGE_M = (0.01, 50.0)
 
 
 @dataclass(frozen=True)
@@ -255,7 +258,7 @@ def _check_options(o: WorldOptions, num_views: int) -> None:
     if o.floor_m is None:
         raise ConfigError(f"--world-from-camera {o.from_camera} needs --floor H: the height of that camera's "
                           "lens above the floor, in metres")
-    if not (math.isfinite(o.floor_m) and 0.0 < o.floor_m < 50.0):
-        raise ConfigError(f"--floor must be the camera's height above the floor in metres (0 to 50), got {o.floor_m:g}")
-    if o.pitch_deg is not None and not -90.0 < o.pitch_deg < 90.0:
-        raise ConfigError(f"--pitch-deg must be between -90 and 90 degrees (down positive), got {o.pitch_deg:g}")
+    check_range("--floor", o.floor_m, *FLOOR_RANGE_M, what="the camera's height above the floor", unit=" m")
+    if o.pitch_deg is not None:
+        check_range("--pitch-deg", o.pitch_deg, -90.0, 90.0, "down is positive", what="the camera's angle below the horizon",
+                    unit=" degrees")

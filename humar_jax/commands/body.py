@@ -1,7 +1,7 @@
 """``humar body``: body-model utilities.
 
 ``humar body plot --out model.png [--height 1.72] [--mass 70] [--q "knee_flexion_r=40,..."]
-[--view iso|front|side|back|top] [--static STATIC.trc [--frames 0:10]] [--labels]``
+[--view iso|front|side|back|top] [--static STATIC.trc [--frames 0:10] [--up y|z]] [--labels]``
 
 Renders the model (skeleton, the 43 ``_study`` markers, the 26 HALPE26 keypoints, segment frames)
 in a pose given in degrees (root coordinates ``pelvis_tilt/list/rotation`` in degrees,
@@ -28,6 +28,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--view", default="iso", help="iso, front, side, back or top (default iso)")
     p.add_argument("--static", default=None, help="calibrate on this marker TRC and draw its pose")
     p.add_argument("--frames", default="0:10", help="static window START:STOP (frames, default 0:10)")
+    p.add_argument("--up", choices=("y", "z"), default=None,
+                   help="the --static TRC's up axis (default: detected from the marker names; a contradicting "
+                        "--up is refused)")
     p.add_argument("--labels", action="store_true", help="print marker names")
     p.set_defaults(func=run_plot)
     parser.set_defaults(func=lambda args: (parser.print_help(), 0)[1])
@@ -68,7 +71,7 @@ def parse_pose(text: str) -> dict[str, float]:
 
 
 def _frames(text: str, n: int) -> slice:
-    from humar_jax.ik.run import parse_frame_range
+    from humar_jax.validate import parse_frame_range
 
     return slice(*parse_frame_range(text, n, option="--frames"))
 
@@ -97,13 +100,15 @@ def run_plot(args) -> int:
         raise HumarError(f"--out {args.out}: the image format is told by the extension; use one of "
                          f"{', '.join('.' + f for f in sorted(formats))}")
     pose = parse_pose(args.q)
+    if args.up and not args.static:
+        raise HumarError("--up is the up axis of the --static TRC; give --static too")
     check_outputs({"--static": args.static}, {"--out": args.out})
     observed = None
     if args.static:
         from humar_jax.body.calibration import calibrate_static
         from humar_jax.io.trc import read_trc_world
 
-        trc, p_world, _ = read_trc_world(args.static)
+        trc, p_world, _ = read_trc_world(args.static, up=args.up, verify_up=True)
         window = p_world[_frames(args.frames, trc.num_frames)]
         model = calibrate_static(window, trc.names, args.height, args.mass)
         missing = [n for n in topo.MARKER_NAMES if n not in trc.names]

@@ -13,9 +13,6 @@ import warnings
 
 from humar_jax.commands._world import add_world_arguments, world_options
 
-#: Frames triangulated per jitted call (the last chunk is padded, so one compilation serves all).
-CHUNK_FRAMES = 256
-
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calib", required=True, metavar="CALIB",
@@ -65,24 +62,6 @@ def _check_args(args: argparse.Namespace) -> None:
     check_positive_or_inf("--max-spread-m", args.max_spread_m)
 
 
-def _triangulate_chunks(rig, uv, conf, config):
-    """``uv (T, V, M, 2)``, ``conf (T, V, M)`` -> NumPy ``(p (T, M, 3), valid, reproj (T, M), used (T, M, V))``,
-    in padded chunks of at most ``CHUNK_FRAMES`` frames (:func:`humar_jax.chunks.scan_chunks`: a
-    few compiled shapes serve any length)."""
-    import numpy as np
-
-    from humar_jax.chunks import scan_chunks
-    from humar_jax.triangulation import triangulate
-
-    def kernel(_, chunk):
-        res = triangulate(rig, chunk[0], chunk[1], config)
-        return None, (res.p_world_m, res.valid, res.reproj_px, res.views_used)
-
-    _, (p, valid, reproj, used) = scan_chunks(kernel, None, (np.asarray(uv), np.asarray(conf)), CHUNK_FRAMES,
-                                              (np.nan, 0.0), min_frames=16)
-    return p.astype(float), valid, reproj.astype(float), used
-
-
 def _print_summary(args, rig, valid, reproj, used, p_out, interpolated) -> None:
     import numpy as np
 
@@ -129,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     from humar_jax.safe_io import check_outputs, staged
     from humar_jax.io.trc import write_trc
     from humar_jax.errors import ConfigError, InputFileError
-    from humar_jax.triangulation import TriangulationConfig, fill_gaps
+    from humar_jax.triangulation import TriangulationConfig, fill_gaps, triangulate_sequence
 
     try:
         skel = skeletons.get(args.skeleton)
@@ -156,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     config = TriangulationConfig(min_confidence=args.likelihood_threshold, max_reproj_px=args.reproj_threshold,
                                  min_views=args.min_cameras, refine_steps=args.refine_steps,
                                  undistort=args.undistort, max_spread_m=args.max_spread_m)
-    p, valid, reproj, used = _triangulate_chunks(rig, kp[..., :2], kp[..., 2], config)
+    p, valid, reproj, used = triangulate_sequence(rig, kp[..., :2], kp[..., 2], config)
     p_out, interpolated = fill_gaps(p, args.interpolation, args.interp_max_gap)
     names = list(skel.trc_order)
     if not valid.any():  # nothing passed the thresholds: an all-NaN file would only hide the mistake

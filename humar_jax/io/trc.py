@@ -27,6 +27,7 @@ import numpy as np
 from humar_jax.conventions import LENGTH_UNITS_M, world_from_file, yup_from_world
 from humar_jax.errors import InputFileError
 from humar_jax.safe_io import check_input_file, write_text
+from humar_jax.validate import check_rate_hz
 
 
 # Marker-name fragments used to detect the up axis (upper-body vs foot markers).
@@ -34,7 +35,7 @@ _TOP_HINTS = ("head", "nose", "neck", "c7", "shoulder", "eye", "ear")
 _BOTTOM_HINTS = ("ankle", "heel", "toe", "calc", "meta", "foot")
 #: A coordinate beyond this (metres, after the file's units) is a corrupt cell, not a position.
 MAX_ABS_M = 1e4
-#: Plausible ``DataRate`` range, Hz.
+#: Plausible ``DataRate`` range, Hz (wider than the options' default: files from high-speed systems).
 RATE_RANGE_HZ = (1e-3, 1e5)
 
 
@@ -102,10 +103,8 @@ def read_trc(path: str | Path) -> Trc:
         raise InputFileError(f"{path}: malformed TRC header line 3 ({exc!s})") from None
     if units not in LENGTH_UNITS_M:
         raise InputFileError(f"{path}: unknown TRC units {units!r} (expected m, mm or cm)")
-    lo, hi = RATE_RANGE_HZ
-    if not lo <= rate_hz <= hi:  # also NaN
-        raise InputFileError(f"{path}: header DataRate {header['DataRate']!r} is not a frame rate; it must be a "
-                             f"positive number of Hz (in [{lo:g}, {hi:g}]): fix line 3 of the file")
+    check_rate_hz(f"{path}: header DataRate", header["DataRate"], *RATE_RANGE_HZ, "fix line 3 of the file",
+                  error=InputFileError)
     if n_markers < 1 or n_frames_header < 0:
         raise InputFileError(f"{path}: header NumMarkers {n_markers} / NumFrames {n_frames_header} must be positive")
     name_cells = lines[3].split("\t")[2:]
@@ -180,11 +179,9 @@ def _check_values(path: Path, data: np.ndarray, names: tuple[str, ...], scale_m:
             "that cell")
 
 
-def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str | None:
-    """Guess the up axis (``"x"``, ``"y"`` or ``"z"``) from head-ish vs foot-ish markers.
-
-    Returns ``None`` when the names give no hint (then the caller must be told the convention).
-    """
+def _head_minus_feet(names, xyz: np.ndarray) -> np.ndarray | None:
+    """Mean head-ish minus mean foot-ish marker position ``(3,)`` (NaN where either is missing in
+    every frame), or ``None`` when the names hold no head or no foot marker."""
     low = [n.lower() for n in names]
     top = [i for i, n in enumerate(low) if any(h in n for h in _TOP_HINTS)]
     bottom = [i for i, n in enumerate(low) if any(h in n for h in _BOTTOM_HINTS)]
@@ -192,8 +189,17 @@ def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str |
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        diff = np.nanmean(xyz[:, top], axis=(0, 1)) - np.nanmean(xyz[:, bottom], axis=(0, 1))
-    if not np.all(np.isfinite(diff)):
+        return np.nanmean(xyz[:, top], axis=(0, 1)) - np.nanmean(xyz[:, bottom], axis=(0, 1))
+
+
+def detect_up_axis(names: tuple[str, ...] | list[str], xyz: np.ndarray) -> str | None:
+    """Guess the up axis (``"x"``, ``"y"`` or ``"z"``) from head-ish vs foot-ish markers.
+
+    Returns ``None`` when the names give no hint (then the caller must be told the convention);
+    :func:`_undetected_reason` says why.
+    """
+    diff = _head_minus_feet(names, xyz)
+    if diff is None or not np.all(np.isfinite(diff)):
         return None
     axis = int(np.argmax(np.abs(diff)))
     if diff[axis] <= 0:
@@ -205,20 +211,16 @@ def _undetected_reason(path, names, xyz_m: np.ndarray) -> str:
     """Why :func:`detect_up_axis` gave no answer, in words a user can act on."""
     if not np.isfinite(xyz_m).any():
         return f"{path}: every coordinate of the TRC is missing (nan); there are no positions to use"
-    low = [n.lower() for n in names]
-    top = [i for i, n in enumerate(low) if any(h in n for h in _TOP_HINTS)]
-    bottom = [i for i, n in enumerate(low) if any(h in n for h in _BOTTOM_HINTS)]
-    if not top or not bottom:
+    diff = _head_minus_feet(names, xyz_m)
+    if diff is None:
         return (f"{path}: cannot tell whether the TRC is Y-up or Z-up: no head and foot markers among its names; "
                 "pass the convention explicitly (--up y or --up z)")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        diff = np.nanmean(xyz_m[:, top], axis=(0, 1)) - np.nanmean(xyz_m[:, bottom], axis=(0, 1))
     if not np.all(np.isfinite(diff)):
         return (f"{path}: the head or the foot markers are missing (nan) in every frame, so the up axis cannot "
                 "be detected; pass --up y or --up z, or check the export")
-    axis = "XYZ"[int(np.argmax(np.abs(diff)))]
-    return (f"{path}: the head markers are below the feet along {axis} ({diff[int(np.argmax(np.abs(diff)))]:+.2f} m):"
+    i = int(np.argmax(np.abs(diff)))
+    axis = "XYZ"[i]
+    return (f"{path}: the head markers are below the feet along {axis} ({diff[i]:+.2f} m):"
             f" the TRC is upside down (a {axis} axis flipped on export?); fix the export, or pass --up y or --up z "
             "if it really is so")
 

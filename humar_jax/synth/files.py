@@ -34,8 +34,8 @@ from humar_jax.synth import rigs
 from humar_jax.synth.genbody import subject_body
 from humar_jax.synth.render import RenderConfig, internal_factor, render_trial
 from humar_jax.synth.sessions import SessionConfig, deal_cue_kinds, sample_subjects
-from humar_jax.errors import ConfigError, InputFileError
-from humar_jax.safe_io import write_error
+from humar_jax.errors import ConfigError, InputFileError, OutputFileError
+from humar_jax.safe_io import probe_folder, write_error
 from humar_jax.skeletons import HALPE26
 from humar_jax.validate import check_seed
 
@@ -77,17 +77,19 @@ def rig_from_manifest(manifest: dict):
 
 
 def check_writable(out_dir: Path, overwrite: bool) -> Path:
+    """Refuse, before any rendering, an ``--out`` that is a file, holds a dataset (without
+    ``overwrite``) or cannot be written (:func:`humar_jax.safe_io.probe_folder`); then create its
+    ``trials`` folder."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
-        raise InputFileError(f"{out_dir} exists and is not a folder; choose another --out")
+        raise OutputFileError(f"cannot write {out_dir}: it is a file, not a folder; choose another --out")
     if (out_dir / "manifest.json").exists() and not overwrite:
         raise ConfigError(f"{out_dir} already holds a dataset (manifest.json); pass --overwrite or choose another --out")
+    probe_folder(out_dir)
     try:
         (out_dir / "trials").mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".write_test_"):
-            pass
     except OSError as exc:
-        raise InputFileError(f"cannot write to {out_dir} ({exc.strerror}); choose a writable --out folder") from None
+        raise write_error(out_dir / "trials", exc) from None
     return out_dir
 
 

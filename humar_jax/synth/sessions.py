@@ -44,11 +44,11 @@ class SessionConfig:
     chair_height_m: tuple[float, float] = (0.42, 0.48)
 
     def validate(self) -> None:
-        from humar_jax.validate import check_count, check_range
+        from humar_jax.validate import check_count, check_range, check_rate_hz
 
         check_count("--subjects", self.num_subjects, 1, MAX_SUBJECTS, "the paper has 11")
         check_count("--trials", self.trials_per_subject, 1, MAX_TRIALS, "the paper has 10 per subject")
-        check_range("--rate-hz", self.rate_hz, 1.0, 120.0, "the paper uses 10-60 Hz")
+        check_rate_hz("--rate-hz", self.rate_hz, 1.0, 120.0, "the paper uses 10-60 Hz")
         check_range("--duration-s", self.trial_duration_s, 0.0, MAX_DURATION_S, "the paper's trials last 180 s")
         frames = self.num_subjects * self.trials_per_subject * self.trial_duration_s * self.rate_hz
         if frames > MAX_TOTAL_FRAMES:
