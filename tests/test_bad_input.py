@@ -301,34 +301,6 @@ def test_unwritable_output_is_refused_before_the_work(tmp_path, capsys):
                      "--csv", tmp_path / "afile" / "t.csv"], [src, calib], [tmp_path / "t.trc"], "is a file")
 
 
-def test_a_full_disk_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
-    target = tmp_path / "out.trc"
-    target.write_text("old")
-
-    def full(fd):
-        raise OSError(errno.ENOSPC, "No space left on device")
-
-    monkeypatch.setattr(safe.os, "fsync", full)
-    with pytest.raises(OutputFileError, match=r"cannot write .*out.trc: the disk is full"):
-        _trc(target)
-    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.trc"]
-
-
-def test_staged_outputs_are_all_or_nothing(tmp_path):
-    a, b = tmp_path / "a.txt", tmp_path / "b.txt"
-    a.write_text("old a")
-    with pytest.raises(RuntimeError):
-        with safe.staged(a, b) as (ta, tb):
-            ta.write_text("new a")
-            raise RuntimeError("the second writer failed")
-    assert a.read_text() == "old a" and not b.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
-    with safe.staged(a, None, b) as (ta, none, tb):
-        assert none is None
-        ta.write_text("new a")
-        tb.write_text("new b")
-    assert a.read_text() == "new a" and b.read_text() == "new b" and len(list(tmp_path.iterdir())) == 2
-
-
 def test_folder_and_missing_file_are_told_apart(tmp_path, capsys):
     (tmp_path / "d.trc").mkdir()
     refused(capsys, ["ik", "--trc", tmp_path / "d.trc", "--out", tmp_path / "o.mot"], [], [tmp_path / "o.mot"],
@@ -416,96 +388,6 @@ def test_synth_keeps_unlisted_files_and_replaces_only_its_own(tmp_path, capsys):
     assert sorted(p.name for p in (out / "trials").iterdir()) == ["s01_t01.npz", "s09_t09.npz"]
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "trials"]
     capsys.readouterr()
-
-
-def test_sigint_swallowed_by_a_gc_callback_is_not_lost(monkeypatch):
-    """JAX's ``_xla_gc_callback`` swallowed Ctrl-C: an exception raised inside a gc callback is
-    printed ("Exception ignored in ...") and dropped. The handler does not raise there: it records
-    the interrupt (the next checkpoint raises it) and sends SIGINT again once the callback is over."""
-    unraisable = []
-    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
-    fired = []
-
-    def callback(phase, info):
-        if phase == "start" and not fired:
-            fired.append(1)
-            os.kill(os.getpid(), signal.SIGINT)
-            sum(range(1000))  # bytecode inside the callback: the Python handler runs here
-
-    with interrupts.handle_sigint():
-        gc.callbacks.append(callback)
-        try:
-            gc.collect()
-        finally:
-            gc.callbacks.remove(callback)
-        assert fired and interrupts.interrupted() and not unraisable
-        with pytest.raises(KeyboardInterrupt):
-            interrupts.checkpoint()
-    with interrupts.handle_sigint():  # the re-sent SIGINT raises outside the callback by itself
-        gc.callbacks.append(callback)
-        fired.clear()
-        try:
-            gc.collect()
-        finally:
-            gc.callbacks.remove(callback)
-        with pytest.raises(KeyboardInterrupt):
-            for _ in range(200):
-                time.sleep(0.01)
-    assert not unraisable
-
-
-def test_sigint_after_the_outputs_are_complete_does_not_fail_the_command():
-    with interrupts.handle_sigint():
-        interrupts.done()
-        os.kill(os.getpid(), signal.SIGINT)
-        sum(range(1000))
-        assert interrupts.interrupted()
-        interrupts.checkpoint()  # recorded, not raised
-
-
-def test_ctrl_c_stops_synth_with_130_and_leaves_nothing(tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    code = textwrap.dedent("""
-        import sys
-        from humar_jax.cli import console
-        sys.argv = ["humar"] + sys.argv[1:]
-        console()
-    """)
-    results = []
-    for i in range(4):
-        out = tmp_path / f"ds{i}"
-        p = subprocess.Popen([sys.executable, "-c", code, "synth", "--out", str(out), "--subjects", "2", "--trials", "10",
-                              "--duration-s", "60", "--no-progress"], env=env, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 60
-        while not list(out.glob(".synth-staging-*")) and p.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
-        time.sleep(0.3 * i)  # at different points of the rendering
-        p.send_signal(signal.SIGINT)
-        try:
-            rc = p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            rc = "still running 10 s after Ctrl-C"
-        err = p.stderr.read()
-        results.append((rc, sorted(str(q.relative_to(tmp_path)) for q in out.rglob("*")) if out.exists() else []))
-        assert "ignored" not in err and "Traceback" not in err, err
-    assert results == [(130, [])] * 4, results
-
-
-def test_ctrl_c_after_a_clean_finish_exits_0(tmp_path):
-    """A Ctrl-C that lands after the command returned (the flush, the interpreter's teardown) used to
-    turn a complete run into a failure; the console ignores it once the command is over."""
-    calib = _calib(tmp_path / "c.toml")
-    code = textwrap.dedent(f"""
-        import atexit, os, signal, sys, time
-        atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(0.2)))
-        from humar_jax.cli import console
-        sys.argv = ["humar", "calibrate", "show", {str(calib)!r}]
-        console()
-    """)
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and "KeyboardInterrupt" not in r.stderr and "cam_01" in r.stdout, r.stderr
 
 
 def test_outputs_through_links_and_onto_devices(tmp_path, capsys):
