@@ -119,7 +119,7 @@ def test_a_writer_handed_a_staged_temporary_writes_it_directly(tmp_path):
         _trc(out_tmp)  # write_trc -> write_text -> atomic_write on a temporary of this block
         with safe.atomic_write(csv_tmp) as fh:
             fh.write("a,b\n")
-        assert sorted(tmp_path.iterdir()) == sorted([out_tmp, csv_tmp])  # no second temporary
+            assert sorted(tmp_path.iterdir()) == sorted([out_tmp, csv_tmp])  # no second temporary
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o.csv", "o.trc"]
     assert read_trc(out).num_frames == 10 and csv.read_text() == "a,b\n"
 
@@ -152,9 +152,12 @@ def test_ctrl_c_during_the_renames_completes_them_and_waits_for_the_next_checkpo
     a.write_text("old a")
     renamed = interrupt_during_renames(monkeypatch)
     with interrupts.handle_sigint():
-        with safe.staged(a, b) as (ta, tb):
-            ta.write_text("new a")
-            tb.write_text("new b")
+        try:
+            with safe.staged(a, b) as (ta, tb):
+                ta.write_text("new a")
+                tb.write_text("new b")
+        except KeyboardInterrupt:
+            pytest.fail("Ctrl-C raised as the commit ended: exit 130 would say the replaced outputs were not written")
         assert renamed == ["a.txt", "b.txt"] and interrupts.interrupted()
         assert a.read_text() == "new a" and b.read_text() == "new b"
         assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
