@@ -1,29 +1,21 @@
 """Bad input through ``humar_jax.cli.main``: exit 2, exactly one ``error:`` line and no traceback on
 stderr, no output written, every input byte-for-byte unchanged. One case per class of the
 hardening issue (tracebacks, silent garbage, clobbering, unbounded work, misleading messages),
-plus Ctrl-C and the atomic writers. Small inputs, nothing is computed before the refusal unless the
+(the atomic writers and Ctrl-C: ``test_safe_io.py``). Small inputs, nothing is computed before the refusal unless the
 case needs it (a threshold nothing passes)."""
 
 from __future__ import annotations
 
-import errno
-import gc
 import hashlib
 import json
 import os
-import signal
-import subprocess
-import sys
-import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from humar_jax import interrupts
 from humar_jax.cli import main
-from humar_jax.errors import OutputFileError
+from humar_jax.errors import ConfigError, InputFileError
 from humar_jax import safe_io as safe
 from humar_jax.io.trc import write_trc
 
@@ -95,9 +87,9 @@ def _cell(text: str, row: int, col: int, value: str) -> str:
 
 
 TRC_CASES = {
-    "rate_zero": (lambda t: _header_rate(t, "0"), "DataRate '0' is not a frame rate"),
-    "rate_negative": (lambda t: _header_rate(t, "-30"), "DataRate '-30' is not a frame rate"),
-    "rate_nan": (lambda t: _header_rate(t, "nan"), "DataRate 'nan' is not a frame rate"),
+    "rate_zero": (lambda t: _header_rate(t, "0"), "header DataRate must be a frame rate in [0.001, 100000] Hz, got '0'; fix line 3"),
+    "rate_negative": (lambda t: _header_rate(t, "-30"), "header DataRate must be a frame rate in [0.001, 100000] Hz, got '-30'; fix line 3"),
+    "rate_nan": (lambda t: _header_rate(t, "nan"), "header DataRate must be a finite number, got 'nan'"),
     "cut_last_row": (lambda t: t.rstrip("\n")[:-12], "the last row holds"),
     "huge_cell": (lambda t: _cell(t, 4, 5, "1e30"), "data row 5 (frame 5), marker Neck X = 1e+30"),
     "inf_cell": (lambda t: _cell(t, 2, 2, "inf"), "marker Head X = inf"),
@@ -151,6 +143,30 @@ def test_up_axis_contradicting_the_markers_is_refused(tmp_path, capsys, command)
     refused(capsys, argv, [src], [tmp_path / "o.x"], "so the file is Z-up")
 
 
+def test_body_plot_static_up_axis_is_verified(tmp_path, capsys):
+    """``body plot --static`` reads its TRC as ``ik`` does: an ``--up`` contradicting the markers is refused."""
+    src = _trc(tmp_path / "z.trc", up="z")
+    out = tmp_path / "b.png"
+    refused(capsys, ["body", "plot", "--out", out, "--static", src, "--up", "y"], [src], [out], "so the file is Z-up")
+    refused(capsys, ["body", "plot", "--out", out, "--up", "y"], [], [out], "--up is the up axis of the --static TRC")
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("0:10", (0, 10)), (":4", (0, 4)), ("3:", (3, 10)),
+    ("3-5", "must look like START:STOP"), ("5:5", "is empty"), ("4:2", "is empty"), ("8:12", "outside the file's 10"),
+    ("-1:3", "outside the file's 10"),
+])
+def test_frame_ranges(text, expect):
+    from humar_jax.validate import parse_frame_range
+
+    if isinstance(expect, tuple):
+        assert parse_frame_range(text, 10) == expect
+    else:
+        with pytest.raises(ConfigError, match=expect) as info:
+            parse_frame_range(text, 10, option="--frames")
+        assert str(info.value).startswith("--frames ")
+
+
 # ------------------------------------------------------------------------------------------------
 # options: values, sizes
 # ------------------------------------------------------------------------------------------------
@@ -174,6 +190,8 @@ OPTION_CASES = {
     "synth_total_frames": (lambda d: _synth(d / "ds", "--subjects", 1000, "--trials", 1000, "--duration-s", 60),
                            "frames, more than the 2e+07 allowed"),
     "synth_rate_nan": (lambda d: _synth(d / "ds", "--rate-hz", "nan"), "--rate-hz must be a finite number"),
+    "synth_rate_range": (lambda d: _synth(d / "ds", "--rate-hz", 500), "--rate-hz must be a frame rate in [1, 120] Hz"),
+    "demo_rate_range": (lambda d: ["demo", "--out", d / "demo", "--rate-hz", 5], "--rate-hz must be a frame rate in [10, 60] Hz"),
     "demo_duration_nan": (lambda d: ["demo", "--out", d / "demo", "--duration-s", "nan"], "--duration-s must be a finite"),
     "demo_duration_huge": (lambda d: ["demo", "--out", d / "demo", "--duration-s", 1e9], "--duration-s must be in [12, 600]"),
     "triangulate_rate_nan": (lambda d: ["triangulate", "--calib", d / "c.toml", "--pose", d, "--out", d / "o.trc",
@@ -233,6 +251,19 @@ def test_pose_folder_mistakes_are_refused(tmp_path, capsys):
             "keypoint 1 is at (1e+30")
 
 
+@pytest.mark.parametrize("extra, expect", [
+    (["--floor", "0"], "--floor must be the camera's height above the floor in [0.01, 50] m, got 0.0"),
+    (["--floor", "nan"], "--floor must be a finite number"),
+    (["--floor", "1.2", "--pitch-deg", "95"],
+     "--pitch-deg must be the camera's angle below the horizon in [-90, 90] degrees, got 95.0; down is positive"),
+])
+def test_world_from_camera_options_are_checked(tmp_path, capsys, extra, expect):
+    calib = _calib(tmp_path / "c.toml")
+    cams = _empty_cams(tmp_path)
+    refused(capsys, ["triangulate", "--calib", calib, "--pose", *cams, "--out", tmp_path / "o.trc",
+                     "--world-from-camera", 1, *extra], [calib], [tmp_path / "o.trc"], expect)
+
+
 def test_json_frame_number_cannot_ask_for_gigabytes(tmp_path, capsys):
     from humar_jax.io import openpose_json
 
@@ -241,7 +272,7 @@ def test_json_frame_number_cannot_ask_for_gigabytes(tmp_path, capsys):
     person = {"people": [{"pose_keypoints_2d": [1.0, 2.0, 0.9] * 25}]}
     for n in (0, 50_000_000):
         (folder / f"cam01.{n}.json").write_text(json.dumps(person))
-    with pytest.raises(Exception, match=r"span frame numbers 0 to 50000000 .* more than the 1e\+06"):
+    with pytest.raises(InputFileError, match=r"span frame numbers 0 to 50000000 .* more than the 1e\+06"):
         openpose_json.read_cameras([folder])
 
 
@@ -361,7 +392,7 @@ def test_opensim_writes_no_log_next_to_the_model_it_loads(tmp_path, shared_data)
 
 
 # ------------------------------------------------------------------------------------------------
-# synth: a folder without a manifest; Ctrl-C
+# synth: a folder without a manifest, a file as --out
 # ------------------------------------------------------------------------------------------------
 
 def test_synth_never_replaces_files_outside_a_manifest(tmp_path, capsys):
@@ -372,6 +403,18 @@ def test_synth_never_replaces_files_outside_a_manifest(tmp_path, capsys):
     for extra in ([], ["--overwrite"]):
         refused(capsys, _synth(out, "--subjects", 1, "--trials", 1, "--duration-s", 20, *extra), [out], [],
                 "belong to no dataset manifest")
+
+
+def test_synth_out_that_is_a_file_is_an_output_error(tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    refused(capsys, _synth(tmp_path / "afile"), [tmp_path / "afile"], [], f"cannot write {tmp_path / 'afile'}: it is a file")
+    refused(capsys, _synth(tmp_path / "afile" / "ds"), [tmp_path / "afile"], [], "afile is a file, not a folder")
+    from humar_jax.errors import OutputFileError
+    from humar_jax.synth.files import check_writable
+
+    with pytest.raises(OutputFileError):
+        check_writable(tmp_path / "afile" / "ds", overwrite=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
 def test_synth_keeps_unlisted_files_and_replaces_only_its_own(tmp_path, capsys):

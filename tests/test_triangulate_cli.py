@@ -272,6 +272,40 @@ def test_bad_input_exit_2_with_clear_message(session, tmp_path, capsys, case):
     assert case == "unwritable_output" or not (tmp_path / "x.trc").exists()
 
 
+@pytest.mark.parametrize("where", ["trc", "csv", "fsync"])
+def test_full_disk_names_the_output_and_leaves_the_old_files(session, tmp_path, capsys, monkeypatch, where):
+    """``--out --csv``: the writers get ``staged``'s temporaries; a full disk used to be reported as
+    ``cannot write /dir/.o.v0kj.tmp.trc``, a hidden file the user never named."""
+    from humar_jax import safe_io
+    from test_safe_io import _full, disk_full_on_write
+
+    out, csv = tmp_path / "o.trc", tmp_path / "o.csv"
+    out.write_text("old trc")
+    if where == "fsync":
+        monkeypatch.setattr(safe_io.os, "fsync", _full)
+    else:
+        disk_full_on_write(monkeypatch, "." + where)
+    rc, cap = _run(capsys, session["calib"], session["folders"], out, "--csv", str(csv))
+    failed = csv if where == "csv" else out  # fsync: the first file committed, the TRC
+    assert rc == 2
+    assert cap.err == f"error: cannot write {failed}: the disk is full; free some space or write elsewhere\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.trc"] and out.read_text() == "old trc"
+
+
+def test_ctrl_c_during_the_renames_finishes_with_both_files(session, tmp_path, capsys, monkeypatch):
+    """A Ctrl-C that lands while ``--out`` and ``--csv`` are renamed into place used to exit 130 with
+    "nothing was written or replaced" although both had been replaced; the command now completes."""
+    from test_safe_io import interrupt_during_renames
+
+    renamed = interrupt_during_renames(monkeypatch)
+    out, csv = tmp_path / "o.trc", tmp_path / "o.csv"
+    rc, cap = _run(capsys, session["calib"], session["folders"], out, "--csv", str(csv))
+    assert rc == 0 and "interrupted" not in cap.err, cap.err
+    assert renamed == ["o.trc", "o.csv"]
+    assert read_trc(out).num_frames == N_FRAMES and read_keypoints_csv(csv).valid.all()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.csv", "o.trc"]
+
+
 def _scaled(rig, factor):
     import dataclasses
 
