@@ -42,7 +42,7 @@ _ADVICE = {
 
 def write_error(path, exc: OSError) -> OutputFileError:
     """A user-facing error for a failed write of ``path``."""
-    why = _ADVICE.get(exc.errno) or (exc.strerror or str(exc))
+    why = _ADVICE.get(exc.errno) or f"{exc.strerror or exc}; choose a writable folder (or another file name)"
     return OutputFileError(f"cannot write {path}: {why}")
 
 
