@@ -87,8 +87,10 @@ def _cell(text: str, row: int, col: int, value: str) -> str:
 
 
 TRC_CASES = {
-    "rate_zero": (lambda t: _header_rate(t, "0"), "header DataRate must be a frame rate in [0.001, 100000] Hz, got '0'; fix line 3"),
-    "rate_negative": (lambda t: _header_rate(t, "-30"), "header DataRate must be a frame rate in [0.001, 100000] Hz, got '-30'; fix line 3"),
+    "rate_zero": (lambda t: _header_rate(t, "0"),
+                  "header DataRate must be a frame rate in [0.001, 100000] Hz, got '0'; fix line 3"),
+    "rate_negative": (lambda t: _header_rate(t, "-30"),
+                      "header DataRate must be a frame rate in [0.001, 100000] Hz, got '-30'; fix line 3"),
     "rate_nan": (lambda t: _header_rate(t, "nan"), "header DataRate must be a finite number, got 'nan'"),
     "cut_last_row": (lambda t: t.rstrip("\n")[:-12], "the last row holds"),
     "huge_cell": (lambda t: _cell(t, 4, 5, "1e30"), "data row 5 (frame 5), marker Neck X = 1e+30"),
@@ -191,7 +193,8 @@ OPTION_CASES = {
                            "frames, more than the 2e+07 allowed"),
     "synth_rate_nan": (lambda d: _synth(d / "ds", "--rate-hz", "nan"), "--rate-hz must be a finite number"),
     "synth_rate_range": (lambda d: _synth(d / "ds", "--rate-hz", 500), "--rate-hz must be a frame rate in [1, 120] Hz"),
-    "demo_rate_range": (lambda d: ["demo", "--out", d / "demo", "--rate-hz", 5], "--rate-hz must be a frame rate in [10, 60] Hz"),
+    "demo_rate_range": (lambda d: ["demo", "--out", d / "demo", "--rate-hz", 5],
+                        "--rate-hz must be a frame rate in [10, 60] Hz"),
     "demo_duration_nan": (lambda d: ["demo", "--out", d / "demo", "--duration-s", "nan"], "--duration-s must be a finite"),
     "demo_duration_huge": (lambda d: ["demo", "--out", d / "demo", "--duration-s", 1e9], "--duration-s must be in [12, 600]"),
     "triangulate_rate_nan": (lambda d: ["triangulate", "--calib", d / "c.toml", "--pose", d, "--out", d / "o.trc",
@@ -407,7 +410,8 @@ def test_synth_never_replaces_files_outside_a_manifest(tmp_path, capsys):
 
 def test_synth_out_that_is_a_file_is_an_output_error(tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
-    refused(capsys, _synth(tmp_path / "afile"), [tmp_path / "afile"], [], f"cannot write {tmp_path / 'afile'}: it is a file")
+    refused(capsys, _synth(tmp_path / "afile"), [tmp_path / "afile"], [],
+            f"cannot write {tmp_path / 'afile'}: it is a file")
     refused(capsys, _synth(tmp_path / "afile" / "ds"), [tmp_path / "afile"], [], "afile is a file, not a folder")
     from humar_jax.errors import OutputFileError
     from humar_jax.synth.files import check_writable

@@ -260,5 +260,5 @@ def _check_options(o: WorldOptions, num_views: int) -> None:
                           "lens above the floor, in metres")
     check_range("--floor", o.floor_m, *FLOOR_RANGE_M, what="the camera's height above the floor", unit=" m")
     if o.pitch_deg is not None:
-        check_range("--pitch-deg", o.pitch_deg, -90.0, 90.0, "down is positive", what="the camera's angle below the horizon",
-                    unit=" degrees")
+        check_range("--pitch-deg", o.pitch_deg, -90.0, 90.0, "down is positive",
+                    what="the camera's angle below the horizon", unit=" degrees")
