@@ -62,7 +62,8 @@ def main() -> None:
     tri_cfg = triangulation.TriangulationConfig(min_confidence=0.3, max_reproj_px=15.0, max_spread_m=1.5)
 
     aug = augmenter.load_augmenter()
-    state = augmenter.init_state(aug)
+    rate_hz = 1.0 / float(np.median(np.diff(trial["time_s"])))  # the scene's camera rate (30 Hz)
+    state = augmenter.init_state(aug, rate_hz=rate_hz)  # 2 LSTM sub-steps per 30 Hz frame (trained at 60 Hz)
     kp = jnp.asarray(trial["keypoints_world_m"][f], jnp.float32)
     h, m = float(subject.height_m), float(subject.mass_kg)
 
@@ -77,7 +78,7 @@ def main() -> None:
 
     stages = {
         "triangulation (2 views, 26 keypoints)": lambda i=0: triangulation.triangulate(rig, uv, conf, tri_cfg).p_world_m,
-        "augmenter streaming step (lower + upper)": lambda i=0: _step_jit(aug, state, kp, h, m)[1],
+        f"augmenter step at {rate_hz:g} Hz ({state.substeps} LSTM sub-steps)": lambda i=0: _step_jit(aug, state, kp, h, m)[1],
         "IK solve_frame (8 LM iterations, warm)": lambda i=0: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
     }
     load_before = load_info()

@@ -237,7 +237,8 @@ def datasets(walk_static: str | None):
 
 def run_dataset(spec: dict, rescale: bool = True):
     from humar_jax.io.trc import read_trc_world
-    from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
+    from humar_jax.ik.run import auto_calibrate, build_model, run_ik
+    from humar_jax.validate import parse_frame_range
 
     trc, p, _ = read_trc_world(spec["trc"])
     model = None

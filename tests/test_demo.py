@@ -45,6 +45,8 @@ def test_demo_stage_errors_are_physical(demo_out):
     # IK alone (calibrated on the first second of the generator's *true* markers): the generator
     # body is not the fitting model, so the error is nonzero by design; measured 1.46 deg
     assert 0.5 < m["ik_on_true_markers_joint_angle_rmse_deg_mean"] < 1.75
-    # the whole chain: measured 14.3 deg mean RMSE, 17.5 mm median marker RMS
-    assert m["ik_joint_angle_rmse_deg_mean"] < 17.2
-    assert m["ik_marker_rms"]["median_mm"] < 21.0
+    # the whole chain, with the augmenter at its 60 Hz training rate (6 LSTM sub-steps per 10 Hz
+    # frame): measured 17.3 deg mean RMSE, 24.4 mm median marker RMS (one step per frame gave 14.3 deg
+    # and 17.5 mm on this scene: docs/augmenter.md, "downstream")
+    assert m["ik_joint_angle_rmse_deg_mean"] < 20.8
+    assert m["ik_marker_rms"]["median_mm"] < 29.3

@@ -58,7 +58,7 @@ from humar_jax.conventions import world_from_yup, yup_from_world
 from humar_jax.errors import ConfigError, HumarError
 from humar_jax.precision import full_f32
 from humar_jax.skeletons import HALPE26
-from humar_jax.validate import check_subject
+from humar_jax.validate import check_rate_hz, check_subject
 
 _RHIP = HALPE26.index("RHip")
 _LHIP = HALPE26.index("LHip")
@@ -93,9 +93,7 @@ def plan_rate(rate_hz: float | None, substeps: int | None = None, allow_rate_mis
     outside ``RATE_FACTOR_RANGE``, unless ``allow_rate_mismatch`` (then an
     :class:`AugmenterRateWarning`).
     """
-    rate = training_rate_hz if rate_hz is None else float(rate_hz)
-    if not (math.isfinite(rate) and rate > 0):
-        raise ConfigError(f"the input rate must be a positive number of Hz, got {rate_hz}")
+    rate = training_rate_hz if rate_hz is None else check_rate_hz("the input rate", rate_hz)
     lo_f, hi_f = RATE_FACTOR_RANGE
 
     def factor(c):

@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     from humar_jax.safe_io import check_outputs, staged
     from humar_jax.validate import check_count, check_range, check_subject
-    from humar_jax.ik.run import auto_calibrate, build_model, parse_frame_range, run_ik
+    from humar_jax.ik.run import auto_calibrate, build_model, run_ik
+    from humar_jax.validate import parse_frame_range
 
     check_subject(args.height, args.mass)  # before any reading: a unit slip fails fast
     check_outputs({"--trc": args.trc, "--static-trc": args.static_trc}, {"--out": args.out, "--osim-out": args.osim_out})

@@ -18,7 +18,7 @@ import numpy as np
 
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.chunks import scan_chunks
-from humar_jax.errors import ConfigError, InputFileError
+from humar_jax.errors import InputFileError
 from humar_jax.skeletons import HALPE26
 
 #: Chunk length of the jitted scan (frames); the last chunk is padded with missing markers.
@@ -83,22 +83,6 @@ def map_keypoints(p_world_m: np.ndarray, names) -> np.ndarray:
         if i is not None:
             out[:, j] = p_world_m[:, i]
     return out
-
-
-def parse_frame_range(text: str, n_frames: int, option: str = "--static") -> tuple[int, int]:
-    """``"A:B"`` (0-based, end exclusive; ``":B"``, ``"A:"`` allowed) -> ``(A, B)`` checked against
-    ``n_frames``; errors name the command-line ``option``."""
-    try:
-        a, b = text.split(":")
-        start = int(a) if a.strip() else 0
-        stop = int(b) if b.strip() else n_frames
-    except ValueError:
-        raise ConfigError(f"{option} must look like START:STOP (frames, e.g. 0:10), got {text!r}") from None
-    if start >= stop:
-        raise ConfigError(f"{option} {text} is empty: START must be below STOP (0-based, stop exclusive)")
-    if not 0 <= start < stop <= n_frames:
-        raise ConfigError(f"{option} {text} is outside the file's {n_frames} frames (0-based, stop exclusive)")
-    return start, stop
 
 
 def build_model(markers_world_m, names, height_m: float, mass_kg: float, static: tuple[int, int] | None):
