@@ -227,13 +227,11 @@ def _print(m: dict, out: Path) -> None:
     print(f"{'  same, IK on the true markers (mm)':<44}{ref['median_mm']:>10.1f}{ref['p95_mm']:>10.1f}")
     print(f"\njoint-angle RMSE vs ground truth (deg), mean over 22 DoF: {m['ik_joint_angle_rmse_deg_mean']:.1f} "
           f"(IK alone, on the true markers: {m['ik_on_true_markers_joint_angle_rmse_deg_mean']:.2f})")
-    for side in ("r", "l"):
-        keys = [k for k in rm if k.endswith("_" + side)]
-        print("  " + "  ".join(f"{k[:-2]} {rm[k]:.1f}" for k in keys))
     ra = m["ik_on_true_markers_joint_angle_rmse_deg"]
-    print("IK alone, on the true markers (deg):  " + "  ".join(f"{k} {ra[k]:.1f}" for k in ra if not k.endswith(("_r", "_l"))))
-    for side in ("r", "l"):
-        print("  " + "  ".join(f"{k[:-2]} {ra[k]:.1f}" for k in ra if k.endswith("_" + side)))
+    for title, d in (("whole chain", rm), ("IK alone, on the true markers", ra)):
+        print(f"  {title}:  " + "  ".join(f"{k} {d[k]:.1f}" for k in d if not k.endswith(("_r", "_l"))))
+        for side, word in (("r", "right"), ("l", "left ")):
+            print(f"    {word}  " + "  ".join(f"{k[:-2]} {d[k]:.1f}" for k in d if k.endswith("_" + side)))
     t = m["timings_s"]
     print(f"\ntimes: synthesis {t['synthesise_s']:.1f} s, triangulation {t['triangulate_s']:.2f} s, "
           f"augmenter {t['augment_s']:.2f} s, IK {t['ik_s']:.1f} s (first calls include JIT compilation)")
