@@ -49,24 +49,15 @@ def machine() -> dict:
 def interleaved_vs_opensim(model_path: Path, trc_path: Path, height_m: float, mass_kg: float, rounds: int) -> dict:
     """OpenSim ``track`` and our ``solve_frame_jit`` alternated frame by frame (default calibration)."""
     import jax.numpy as jnp
-    import opensim as osim
 
     from _bench import load_info, ratio_of_medians, time_interleaved
+    from humar_jax.body.osim import opensim_ik_solver
     from humar_jax.body.scaling import rescale_to_trial
     from humar_jax.ik import solve as ik
     from humar_jax.ik.run import build_model, map_markers
     from humar_jax.io.trc import read_trc_world
 
-    weights = ik.OPENCAP_MARKER_WEIGHTS
-    omodel = osim.Model(str(model_path))
-    state = omodel.initSystem()
-    mws = osim.SetMarkerWeights()
-    for n, wt in weights.items():
-        mws.cloneAndAppend(osim.MarkerWeight(n, float(wt)))
-    solver = osim.InverseKinematicsSolver(omodel, osim.MarkersReference(str(trc_path), mws),
-                                          osim.SimTKArrayCoordinateReference(), float("inf"))
-    solver.setAccuracy(1e-5)
-    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()]
+    _, state, solver, times = opensim_ik_solver(model_path, trc_path, ik.OPENCAP_MARKER_WEIGHTS)
     state.setTime(times[0])
     solver.assemble(state)
 
@@ -143,17 +134,9 @@ def opensim_solver(model_path: Path, trc_path: Path, weights: dict[str, float]) 
     """Bare ``InverseKinematicsSolver``: per-frame ``track`` seconds and marker RMS (m)."""
     import opensim as osim
 
-    model = osim.Model(str(model_path))
-    state = model.initSystem()
-    mws = osim.SetMarkerWeights()
-    for n, w in weights.items():
-        mws.cloneAndAppend(osim.MarkerWeight(n, float(w)))
-    mref = osim.MarkersReference(str(trc_path), mws)
-    coords = osim.SimTKArrayCoordinateReference()
-    solver = osim.InverseKinematicsSolver(model, mref, coords, float("inf"))
-    solver.setAccuracy(1e-5)
-    table = osim.TimeSeriesTableVec3(str(trc_path))
-    times = [float(t) for t in table.getIndependentColumn()]
+    from humar_jax.body.osim import opensim_ik_solver
+
+    _, state, solver, times = opensim_ik_solver(model_path, trc_path, weights)
     state.setTime(times[0])
     solver.assemble(state)
     per_frame_s, rms_m = [], []

@@ -131,3 +131,11 @@ def augmenter_weights() -> Path:
         except MissingWeightsError as exc:
             missing(f"augmenter weights not installable here: {exc}")
     return root
+
+
+@pytest.fixture(scope="session")
+def aug(augmenter_weights):
+    """The installed OpenCap augmenter, loaded once for the session (shared jitted kernels)."""
+    from humar_jax.augmenter.net import load_augmenter
+
+    return load_augmenter(augmenter_weights)

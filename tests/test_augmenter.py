@@ -29,11 +29,6 @@ def weights_dir(augmenter_weights):
 
 
 @pytest.fixture(scope="session")
-def aug(weights_dir):
-    return A.load_augmenter(weights_dir)
-
-
-@pytest.fixture(scope="session")
 def demo_kp(shared_data, aug):
     trc, p, up = read_trc_world(require(shared_data / f"{DEMO}.trc"))
     assert up == "y"

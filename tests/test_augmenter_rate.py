@@ -26,11 +26,6 @@ H, M = 1.72, 70.0
 
 
 @pytest.fixture(scope="module")
-def aug(augmenter_weights):
-    return A.load_augmenter(augmenter_weights)
-
-
-@pytest.fixture(scope="module")
 def demo(shared_data, aug):
     trc, p, _ = read_trc_world(require(shared_data / f"{DEMO}.trc"))
     return trc, A.halpe26_from_named(trc.names, p, aug.parts)

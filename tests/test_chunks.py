@@ -55,11 +55,6 @@ def test_scan_chunks_matches_numpy_with_few_shapes():
 
 
 @pytest.fixture(scope="module")
-def aug(augmenter_weights):
-    return A.load_augmenter(augmenter_weights)
-
-
-@pytest.fixture(scope="module")
 def walk_kp(shared_data, aug):
     trc, p, _ = read_trc_world(require(shared_data / WALK))
     kp = A.halpe26_from_named(trc.names, p, aug.parts).astype(np.float32)

@@ -232,6 +232,25 @@ def write_osim(path: str | Path, model, name: str | None = None) -> Path:
     return write_text(path, osim_xml(model, name or path.stem))
 
 
+def opensim_ik_solver(osim_path: str | Path, trc_path: str | Path, marker_weights: dict[str, float],
+                      accuracy: float = 1e-5):
+    """``(model, state, solver, times)``: OpenSim's ``InverseKinematicsSolver`` on a model and a TRC
+    with marker tasks ``marker_weights`` (name -> weight), no coordinate tasks, constraints enforced,
+    not yet assembled; ``times`` are the TRC's frame times (needs the ``opensim`` package)."""
+    import opensim as osim
+
+    model = osim.Model(str(osim_path))
+    state = model.initSystem()
+    weights = osim.SetMarkerWeights()
+    for n, w in marker_weights.items():
+        weights.cloneAndAppend(osim.MarkerWeight(n, float(w)))
+    solver = osim.InverseKinematicsSolver(model, osim.MarkersReference(str(trc_path), weights),
+                                          osim.SimTKArrayCoordinateReference(), float("inf"))
+    solver.setAccuracy(accuracy)
+    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()]
+    return model, state, solver, times
+
+
 def opensim_ik(osim_path: str | Path, trc_path: str | Path, marker_weights: dict[str, float],
                n_frames: int | None = None, accuracy: float = 1e-5) -> tuple[np.ndarray, np.ndarray]:
     """OpenSim's own IK of a TRC on a model (needs the ``opensim`` package; for comparisons only).
@@ -245,17 +264,8 @@ def opensim_ik(osim_path: str | Path, trc_path: str | Path, marker_weights: dict
         ``(time_s (T,), x (T, 28))``: ``x = (ROOT_NAMES, DOF_NAMES)`` coordinates as OpenSim holds
         them (metres, radians), for a model exported by :func:`write_osim`.
     """
-    import opensim as osim
-
-    model = osim.Model(str(osim_path))
-    state = model.initSystem()
-    weights = osim.SetMarkerWeights()
-    for n, w in marker_weights.items():
-        weights.cloneAndAppend(osim.MarkerWeight(n, float(w)))
-    solver = osim.InverseKinematicsSolver(model, osim.MarkersReference(str(trc_path), weights),
-                                          osim.SimTKArrayCoordinateReference(), float("inf"))
-    solver.setAccuracy(accuracy)
-    times = [float(t) for t in osim.TimeSeriesTableVec3(str(trc_path)).getIndependentColumn()][:n_frames]
+    model, state, solver, times = opensim_ik_solver(osim_path, trc_path, marker_weights, accuracy)
+    times = times[:n_frames]
     coords = model.getCoordinateSet()
     names = ROOT_NAMES + DOF_NAMES
     out = []
