@@ -26,6 +26,7 @@ import time
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -75,6 +76,14 @@ def _err_stats_mm(err_m: np.ndarray) -> dict[str, float]:
     return {"median_mm": float(np.median(e)), "p95_mm": float(np.percentile(e, 95)), "n": int(e.size)}
 
 
+class IKArrays(NamedTuple):
+    """The IK result the demo reports and plots: ``q_rad (T, 22)``, ``root (T, 6)``, ``residual_rms_m (T,)``."""
+
+    q_rad: np.ndarray
+    root: np.ndarray
+    residual_rms_m: np.ndarray
+
+
 def _rmse_deg(q_rad: np.ndarray, q_ref_rad: np.ndarray) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -122,6 +131,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     from humar_jax.io.mot import write_mot
     from humar_jax.io.trc import write_trc
     from humar_jax.ik.run import run_ik
+    from humar_jax.pipeline.derived import DerivedConfig, derive_trial
     from humar_jax.skeletons import HALPE26
 
     from humar_jax.safe_io import check_outputs, write_text
@@ -140,25 +150,17 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     markers_gt = trial["markers_world_m"].astype(np.float64)
     q_gt = trial["q_rad"].astype(np.float64)
 
-    # 2D -> 3D
-    t0 = time.perf_counter()
-    tri = triangulation.triangulate(
-        rig, jnp.asarray(trial["kp2d_px"]), jnp.asarray(trial["kp2d_conf"]),
-        triangulation.TriangulationConfig(min_confidence=0.3, max_reproj_px=15.0, max_spread_m=1.5),
-    )
-    kp3d = np.asarray(tri.p_world_m, np.float64)
-    timings["triangulate_s"] = time.perf_counter() - t0
-    tri_err = np.linalg.norm(kp3d - kp_gt, axis=-1)
-
-    # 3D keypoints -> 43 markers (streaming LSTM)
+    # 2D -> 3D -> 43 markers -> calibrated IK: the derived-inputs chain, strictly causal (no gap
+    # filling, IK calibrated on the first standing window, no whole-trial rescaling)
     aug = _augmenter(config)
-    t0 = time.perf_counter()
-    markers = np.asarray(
-        augmenter.augment_sequence(aug, jnp.asarray(kp3d, jnp.float32), subject.height_m, subject.mass_kg,
-                                   rate_hz=config.rate_hz),
-        np.float64,
-    )
-    timings["augment_s"] = time.perf_counter() - t0
+    chain = DerivedConfig(
+        triangulation=triangulation.TriangulationConfig(min_confidence=0.3, max_reproj_px=15.0, max_spread_m=1.5),
+        fill_max_gap_s=0.0, static_s=config.static_s, ik_keypoints=True)
+    d = derive_trial(trial, rig, {"height_m": subject.height_m, "mass_kg": subject.mass_kg}, aug, chain,
+                     progress=True, timings=timings)
+    kp3d = d["jcp_tri_m"].astype(np.float64)
+    tri_err = np.linalg.norm(kp3d - kp_gt, axis=-1)
+    markers = d["markers_aug_m"].astype(np.float64)
     aug_err = np.linalg.norm(markers - markers_gt, axis=-1)
     # reference: the augmenter on ground-truth keypoints isolates the mismatch between OpenCap's
     # training markers and this subject's (generator body) markers
@@ -169,14 +171,11 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
     )
     aug_err_clean = np.linalg.norm(markers_clean - markers_gt, axis=-1)
 
-    # subject calibration on the first standing window, then IK
     n_static = max(2, int(round(config.static_s * config.rate_hz)))
     names = list(HALPE26.names) + list(MARKER_NAMES)
     p_all = np.concatenate([kp3d, markers], axis=1)
-    t0 = time.perf_counter()
-    ik = run_ik(p_all, names, time_s, height_m=subject.height_m, mass_kg=subject.mass_kg,
-                static=(0, n_static), rescale=False, progress=True)  # causal: no whole-trial rescaling
-    timings["ik_s"] = time.perf_counter() - t0
+    ik = IKArrays(q_rad=d["ik_q_rad"].astype(np.float64), root=d["ik_root"].astype(np.float64),
+                  residual_rms_m=d["ik_rms_m"].astype(np.float64))
     rmse_deg = _rmse_deg(ik.q_rad, q_gt)
     # reference: calibration + IK on the generator's true (skin) markers isolate what the fitting
     # model cannot represent (joint-centre and placement errors, soft-tissue artefact, trunk and
@@ -194,7 +193,7 @@ def run_demo(config: DemoConfig, out_dir: str | Path) -> dict:
         "config": asdict(config),
         "subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg, "sex": subject.sex},
         "frames": int(len(time_s)),
-        "triangulation": {**_err_stats_mm(tri_err), "valid_fraction": float(np.mean(np.asarray(tri.valid)))},
+        "triangulation": {**_err_stats_mm(tri_err), "valid_fraction": float(np.mean(d["jcp_tri_valid"]))},
         "augmenter_vs_true_markers": _err_stats_mm(aug_err),
         "augmenter_on_true_keypoints_vs_true_markers": _err_stats_mm(aug_err_clean),
         "ik_marker_rms": _err_stats_mm(ik.residual_rms_m),

@@ -2,14 +2,19 @@
 noisy 2D keypoints, and cached next to the dataset:
 
 * ``jcp_tri_m (T, 26, 3)``: triangulated Halpe-26 keypoints (:func:`humar_jax.triangulation.triangulate`,
-  confidence-weighted DLT; gaps up to ``fill_max_gap_s`` interpolated as Pose2Sim does);
+  confidence-weighted DLT; gaps up to ``fill_max_gap_s`` interpolated as Pose2Sim does, which looks
+  that far ahead: set it to 0 for a strictly causal chain, as ``humar demo`` does);
 * ``markers_aug_m (T, 43, 3)``: the LSTM marker augmenter's markers
   (:func:`humar_jax.augmenter.net.augment_sequence`, causal, at the dataset's rate: ``60 / rate``
   LSTM sub-steps per frame, see docs/augmenter.md);
 * ``ik_q_rad (T, 22)``, ``ik_root (T, 6)``, ``ik_rms_m (T,)``: inverse kinematics
-  (:func:`humar_jax.ik.run.run_ik`) on the augmented markers, the model calibrated on the first
+  (:func:`humar_jax.ik.run.run_ik`) on the augmented markers (and the keypoints, with
+  ``ik_keypoints``), the model calibrated on the first
   ``static_s`` seconds (the subject stands idle before the first cue, as the paper calibrates on
   the first pose).
+
+:func:`derive_trial` is the one implementation of this chain: ``humar demo`` runs it too (with its
+own settings), so the demo's error budget and the dataset's derived inputs come from the same code.
 
 Layout: ``DIR/derived/s01_t01.npz`` + ``DIR/derived/derived.json`` (settings and the fingerprint of
 the manifest they were derived from: a cache of another generation of the dataset, or of other
@@ -39,8 +44,9 @@ DERIVED_VERSION = 2  # 2: the augmenter runs at its 60 Hz training rate whatever
 @dataclass(frozen=True)
 class DerivedConfig:
     triangulation: TRI.TriangulationConfig = field(default_factory=TRI.default_config)
-    fill_max_gap_s: float = 1.0
+    fill_max_gap_s: float = 1.0  # 0: no gap filling (causal)
     static_s: float = 1.5
+    ik_keypoints: bool = False  # IK also fits the triangulated keypoints (as `humar ik` on an augmented TRC)
     weights_dir: str | None = None
 
 
@@ -59,23 +65,41 @@ def triangulate_trial(trial: dict, rig, config: DerivedConfig) -> tuple[np.ndarr
         res = TRI.triangulate(rig, uv, conf, config.triangulation)
     p = np.asarray(res.p_world_m, np.float64)
     valid = np.asarray(res.valid)
+    if config.fill_max_gap_s <= 0:
+        return p, valid
     rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
     filled, _ = TRI.fill_gaps(p, "cubic", max(1, int(round(config.fill_max_gap_s * rate))))
     return filled, valid
 
 
-def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig) -> dict[str, np.ndarray]:
+def derive_trial(trial: dict, rig, subject: dict, aug, config: DerivedConfig, progress: bool = False,
+                 timings: dict | None = None) -> dict[str, np.ndarray]:
+    """Triangulation -> augmenter -> calibrated IK on one trial's 2D keypoints (see the module
+    docstring); ``timings``, if given, receives ``triangulate_s``, ``augment_s`` and ``ik_s``."""
+    import time
+
     from humar_jax.augmenter.net import augment_sequence
     from humar_jax.ik.run import run_ik
+    from humar_jax.skeletons import HALPE26
 
+    timings = {} if timings is None else timings
+    t0 = time.perf_counter()
     jcp, valid = triangulate_trial(trial, rig, config)
+    timings["triangulate_s"] = time.perf_counter() - t0
     h, m = float(subject["height_m"]), float(subject["mass_kg"])
     kp_in = np.where(np.isfinite(jcp), jcp, np.nan).astype(np.float32)
     rate = 1.0 / float(np.median(np.diff(trial["time_s"])))
+    t0 = time.perf_counter()
     markers = np.asarray(augment_sequence(aug, kp_in, h, m, rate_hz=rate), np.float64)  # 60 Hz LSTM steps
+    timings["augment_s"] = time.perf_counter() - t0
     n_static = max(2, int(round(config.static_s * rate)))
+    points, names = markers, list(MARKER_NAMES)
+    if config.ik_keypoints:
+        points, names = np.concatenate([jcp, markers], axis=1), list(HALPE26.names) + names
     # as the paper's real-time pipeline: calibrated on the first standing pose, no whole-trial rescaling
-    ik = run_ik(markers, MARKER_NAMES, trial["time_s"], h, m, static=(0, n_static), rescale=False)
+    t0 = time.perf_counter()
+    ik = run_ik(points, names, trial["time_s"], h, m, static=(0, n_static), rescale=False, progress=progress)
+    timings["ik_s"] = time.perf_counter() - t0
     return dict(
         jcp_tri_m=jcp.astype(np.float32), jcp_tri_valid=valid, markers_aug_m=markers.astype(np.float32),
         ik_q_rad=ik.q_rad.astype(np.float32), ik_root=ik.root.astype(np.float32),
