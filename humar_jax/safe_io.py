@@ -130,8 +130,9 @@ def check_outputs(inputs: Mapping[str, object], outputs: Mapping[str, object],
             continue
         k = _key(p)
         if k in seen:
-            raise OutputFileError(f"{option} {p} is also {seen[k]}; writing it would destroy that input: choose "
-                                  "another output path")
+            why = ("writing it would destroy that input" if seen[k].startswith("the input")
+                   else "one would overwrite the other")
+            raise OutputFileError(f"{option} {p} is also {seen[k]}; {why}: choose another output path")
         if os.path.dirname(k) in folders:
             raise OutputFileError(f"{option} {p} is inside {folders[os.path.dirname(k)]}; write it elsewhere, or it "
                                   "would be read as input next time")
