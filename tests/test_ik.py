@@ -331,3 +331,30 @@ def test_cli_bad_units_truncation_and_windows(tmp_path, capsys, truth):
     assert cli.main(["ik", "--trc", str(good), "--static-trc", str(noknee), "--out", str(out), "--quiet"]) == 2
     assert "r_knee_study" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_arm_reseed_leaves_wrong_arm_basins(model, truth):
+    """From random wrong right-arm configurations (a fixed design of 40 starts inside the limits,
+    the rest of the body at the truth), a warm start alone stays in a wrong basin about half the
+    time; the per-frame arm re-seed (``IKConfig.arm_reseed``) recovers the true arm (< 1 deg) in
+    most of them (measured: 49 % vs 85 % on 80 starts). Reference: the known FK truth."""
+    import dataclasses
+
+    x_true, markers = truth
+    w = jnp.asarray(ik.opencap_marker_weights())
+    lo, hi = np.asarray(model.q_limits_rad).T
+    arm = 6 + np.array([DOF_NAMES.index(n) for n in ("shoulder_flexion_r", "shoulder_abduction_r", "shoulder_rotation_r",
+                                                      "elbow_flexion_r", "forearm_pronation_r")])
+    plain_cfg = dataclasses.replace(CONFIG, arm_reseed=False)
+    rng = np.random.default_rng(0)
+    ok = {"plain": 0, "reseed": 0}
+    for f in (10, 40):
+        tgt = jnp.asarray(markers[f], jnp.float32)
+        for _ in range(20):
+            start = x_true[f].copy()
+            start[arm] = lo[arm - 6] + rng.uniform(0, 1, 5) * (hi[arm - 6] - lo[arm - 6])
+            for name, cfg in (("plain", plain_cfg), ("reseed", CONFIG)):
+                res = ik.solve_frame_jit(model, tgt, w, jnp.asarray(start, jnp.float32), cfg)
+                ok[name] += float(np.degrees(np.max(np.abs(np.asarray(res.x)[arm] - x_true[f, arm])))) < 1.0
+    assert ok["plain"] <= 0.7 * 40  # the problem is real: warm starts stay in wrong basins
+    assert ok["reseed"] >= 0.75 * 40 and ok["reseed"] >= ok["plain"] + 8

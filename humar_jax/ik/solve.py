@@ -77,6 +77,12 @@ class IKConfig:
             marker error (m^2): 1e-4 means a 1 rad jump costs as much as a 1 cm marker RMS.
         keypoint_weight: weight of the mean squared keypoint error relative to the markers' (0: off).
         xtol, gtol: convergence tests of :class:`humar_jax.ik.lm.LMConfig`.
+        arm_reseed: per frame, also solve from the warm solution with both arms reset to the rest
+            pose, and give an arm the re-seeded angles where they fit its markers better by
+            ``reseed_gain`` (see :func:`solve_frame`). Static: it adds two LM runs per frame.
+        reseed_gain: the re-seeded arm is taken when its weighted squared marker error is below
+            ``reseed_gain`` x the warm-started one's.
+        polish_iterations: LM iterations on the combined solution (static).
     """
 
     iterations: int = field(default=8, metadata=dict(static=True))
@@ -87,6 +93,9 @@ class IKConfig:
     keypoint_weight: float = 0.0
     xtol: float = 1e-4
     gtol: float = 1e-7
+    arm_reseed: bool = field(default=True, metadata=dict(static=True))
+    reseed_gain: float = 0.8
+    polish_iterations: int = field(default=2, metadata=dict(static=True))
 
 
 def default_config() -> IKConfig:
@@ -179,11 +188,35 @@ def _solve(model, targets, weights, x_start, config, iterations, kp_targets, kp_
     )
 
 
+def _solve_frame(model, targets, weights, x_prev, config, kp_targets, kp_weights):
+    """Warm-started LM, plus (``config.arm_reseed``) the arm re-seed: a second LM run from the warm
+    solution with both arms at the rest pose; each arm keeps whichever fits its own markers better
+    (limbs are separable given the trunk), then a short polish of the combination."""
+    res = _solve(model, targets, weights, x_prev, config, config.iterations, kp_targets, kp_weights)
+    if not config.arm_reseed:
+        return res
+    lower, upper = _bounds(model, x_prev.dtype)
+    x_reset = jnp.where(_ARM_UNKNOWNS, jnp.clip(jnp.zeros_like(res.x), lower, upper), res.x)
+    res2 = _solve(model, targets, weights, x_reset, config, config.iterations, kp_targets, kp_weights)
+    _, w, _ = _valid_targets(targets, weights)
+    x = res.x
+    for unknowns, markers in _ARMS:
+        def score(r):
+            return jnp.sum(jnp.where(markers, (jnp.where(jnp.isfinite(r.marker_error_m), r.marker_error_m, 0.0) * w) ** 2, 0.0))
+        x = jnp.where(unknowns & (score(res2) < config.reseed_gain * score(res)), res2.x, x)
+    return _solve(model, targets, weights, x, config, config.polish_iterations, kp_targets, kp_weights)
+
+
 def solve_frame(
     model, targets_world_m, weights, x_prev, config: IKConfig = IKConfig(),
     keypoints_world_m=None, keypoint_weights=None,
 ) -> IKResult:
     """Solve one frame warm-started at (and gently pulled towards) ``x_prev``.
+
+    A warm start alone keeps an arm in whatever local minimum it fell into (on HUMAR-S test trials,
+    an arm stayed 100-170 deg off for 5-30 % of a trial); with ``config.arm_reseed`` (default) each
+    frame also tries both arms from the rest pose and keeps, per arm, the better fit
+    (:func:`_solve_frame`; docs/ik.md).
 
     Args:
         model: :class:`humar_jax.body.model.BodyModel`.
@@ -196,8 +229,7 @@ def solve_frame(
     assert targets_world_m.shape == (len(MARKER_NAMES), 3), targets_world_m.shape
     assert weights.shape == (len(MARKER_NAMES),), weights.shape
     assert x_prev.shape == (NUM_UNKNOWNS,), x_prev.shape
-    return _solve(model, targets_world_m, weights, x_prev, config, config.iterations,
-                  keypoints_world_m, keypoint_weights)
+    return _solve_frame(model, targets_world_m, weights, x_prev, config, keypoints_world_m, keypoint_weights)
 
 
 def solve_sequence(
@@ -223,8 +255,7 @@ def solve_sequence(
         xs["kw"] = jnp.broadcast_to(keypoint_weights, keypoints.shape[:2])
 
     def step(x_prev, frame):
-        res = _solve(model, frame["t"], frame["w"], x_prev, config, config.iterations,
-                     frame.get("kt"), frame.get("kw"))
+        res = _solve_frame(model, frame["t"], frame["w"], x_prev, config, frame.get("kt"), frame.get("kw"))
         return res.x, res
 
     _, out = jax.lax.scan(step, x0, xs, length=n_frames)
@@ -270,6 +301,10 @@ def _limb_groups():
 
 
 _LIMBS = _limb_groups()
+#: Per arm: ``(unknowns mask (28,), marker mask (M,))``; and both arms' unknowns.
+_ARMS = tuple((np.concatenate([np.zeros(6, bool), d]), m) for d, m in _LIMBS
+              if any(n.startswith("shoulder") for n, k in zip(DOF_NAMES, d) if k))
+_ARM_UNKNOWNS = np.any([u for u, _ in _ARMS], axis=0)
 _START_UNIT = np.random.default_rng(20021).uniform(0.05, 0.95, (64, NUM_DOFS))
 
 
