@@ -38,7 +38,7 @@ from humar_jax.body.model import MARKER_NAMES
 from humar_jax.synth.rigs import per_frame_rig
 from humar_jax.errors import InputFileError
 
-DERIVED_VERSION = 2  # 2: the augmenter runs at its 60 Hz training rate whatever the dataset's rate
+DERIVED_VERSION = 3  # 2: the augmenter runs at its 60 Hz training rate; 3: IK re-seeds the arms every frame
 
 
 @dataclass(frozen=True)
