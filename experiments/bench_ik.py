@@ -57,7 +57,7 @@ def interleaved_vs_opensim(model_path: Path, trc_path: Path, height_m: float, ma
     from humar_jax.ik.run import build_model, map_markers
     from humar_jax.io.trc import read_trc_world
 
-    _, state, solver, times = opensim_ik_solver(model_path, trc_path, ik.OPENCAP_MARKER_WEIGHTS)
+    omodel, state, solver, times = opensim_ik_solver(model_path, trc_path, ik.OPENCAP_MARKER_WEIGHTS)  # keep the model alive
     state.setTime(times[0])
     solver.assemble(state)
 
@@ -136,7 +136,7 @@ def opensim_solver(model_path: Path, trc_path: Path, weights: dict[str, float]) 
 
     from humar_jax.body.osim import opensim_ik_solver
 
-    _, state, solver, times = opensim_ik_solver(model_path, trc_path, weights)
+    omodel, state, solver, times = opensim_ik_solver(model_path, trc_path, weights)  # keep the model alive: the solver points into it
     state.setTime(times[0])
     solver.assemble(state)
     per_frame_s, rms_m = [], []

@@ -3,8 +3,8 @@
 Each stage is timed alone on one frame of a realistic scene (the default stereo rig, a HUMAR-S
 subject, the documented 2D detector model), as the live loop calls it: triangulation of 26
 keypoints from 2 views (Pose2Sim gates on), one streaming step of the OpenCap LSTM augmenter, one
-warm-started IK solve (8 LM iterations). The stages are not yet fused into one jitted step (that is
-``pipeline.py``'s job); the sum is an upper bound of the fused step's latency. The paper (RTX 2070
+warm-started IK solve (8 LM iterations, the arm re-seed 8 more, a 2-iteration polish). The stages
+are not yet fused into one jitted step (that is ``pipeline/``'s job); the sum is an upper bound of the fused step's latency. The paper (RTX 2070
 + i7-9750H) reports 5.5 ms for triangulation + LSTM and 15 ms for IK, 47.5 ms per frame in all
 including 27 ms of RTMPose.
 
@@ -79,7 +79,7 @@ def main() -> None:
     stages = {
         "triangulation (2 views, 26 keypoints)": lambda i=0: triangulation.triangulate(rig, uv, conf, tri_cfg).p_world_m,
         f"augmenter step at {rate_hz:g} Hz ({state.substeps} LSTM sub-steps)": lambda i=0: _step_jit(aug, state, kp, h, m)[1],
-        "IK solve_frame (8 LM iterations, warm)": lambda i=0: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
+        "IK solve_frame (warm 8 + arm re-seed 8 + polish 2 LM its)": lambda i=0: ik.solve_frame_jit(model, noisy, w, x_prev, cfg).x,
     }
     load_before = load_info()
     rows = []
