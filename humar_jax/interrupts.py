@@ -33,15 +33,22 @@ class _State:
 _state = _State()
 
 
-#: Delay before an interrupt that arrived inside a gc callback is delivered again (s).
+#: Delay before an interrupt that arrived where a raise would be lost is delivered again (s).
 REDELIVER_S = 0.05
 
 
-def _in_gc_callback(frame) -> bool:
-    """Whether ``frame`` runs inside a garbage-collection callback (where a raise is swallowed)."""
+#: Modules whose code catches any exception, a KeyboardInterrupt too, and carries on: JAX's backend
+#: set-up logs a failed GPU plugin initialisation as a traceback and falls back to the CPU (seen on
+#: an H200: a Ctrl-C during the seconds the CUDA plugin takes to load).
+_SWALLOWING_MODULES = ("jax._src.xla_bridge",)
+
+
+def _raise_would_be_lost(frame) -> bool:
+    """Whether ``frame`` runs where a raise is swallowed: inside a garbage-collection callback
+    (printed as "Exception ignored" and dropped) or inside JAX's backend initialisation."""
     codes = {getattr(cb, "__code__", None) for cb in gc.callbacks}
     while frame is not None:
-        if frame.f_code in codes:
+        if frame.f_code in codes or frame.f_globals.get("__name__", "").startswith(_SWALLOWING_MODULES):
             return True
         frame = frame.f_back
     return False
@@ -51,7 +58,7 @@ def _on_sigint(signum, frame) -> None:
     _state.interrupted = True
     if _state.deferred or _state.done:
         return
-    if _in_gc_callback(frame):  # raising here would be printed as "Exception ignored" and lost: ask again
+    if _raise_would_be_lost(frame):  # raising here would be swallowed (gc callback, JAX set-up): ask again
         timer = threading.Timer(REDELIVER_S, _redeliver, (_state.generation,))
         timer.daemon = True
         timer.start()
