@@ -7,7 +7,6 @@ running code, and validated here against onnxruntime on OpenCap's real ONNX mode
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from conftest import require
 
 from humar_jax.augmenter import net as A
@@ -62,12 +61,10 @@ def numpy_augment(aug, kp_world_m: np.ndarray, height_m: float, mass_kg: float) 
     return np.concatenate(outs, axis=1) @ _YUP_FROM_WORLD  # back to the world (orthogonal: inverse = T)
 
 
-def test_numpy_reference_matches_onnxruntime(shared_data, augmenter_weights):
+def test_numpy_reference_matches_onnxruntime(shared_data, augmenter_weights, aug):
     """Against Pose2Sim's pipeline on onnxruntime (``test_augmenter.ort_reference``), both parts."""
-    pytest.importorskip("onnxruntime")
     from test_augmenter import ort_reference
 
-    aug = A.load_augmenter(augmenter_weights)
     trc, p, _ = read_trc_world(require(shared_data / f"{DEMO}.trc"))
     kp = A.halpe26_from_named(trc.names, p, aug.parts)[:40]
     np.testing.assert_allclose(numpy_augment(aug, kp, H, M), ort_reference(augmenter_weights, kp, H, M),

@@ -23,7 +23,7 @@ import pytest
 from humar_jax import interrupts
 from humar_jax import safe_io as safe
 from humar_jax.errors import OutputFileError
-from humar_jax.io.mot import read_mot, write_mot
+from humar_jax.io.mot import write_mot
 from humar_jax.io.trc import read_trc
 from test_bad_input import _calib, _trc
 

@@ -198,11 +198,11 @@ def _solve_frame(model, targets, weights, x_prev, config, kp_targets, kp_weights
     lower, upper = _bounds(model, x_prev.dtype)
     x_reset = jnp.where(_ARM_UNKNOWNS, jnp.clip(jnp.zeros_like(res.x), lower, upper), res.x)
     res2 = _solve(model, targets, weights, x_reset, config, config.iterations, kp_targets, kp_weights)
-    _, w, _ = _valid_targets(targets, weights)
     x = res.x
     for unknowns, markers in _ARMS:
-        def score(r):
-            return jnp.sum(jnp.where(markers, (jnp.where(jnp.isfinite(r.marker_error_m), r.marker_error_m, 0.0) * w) ** 2, 0.0))
+        def score(r):  # marker_error_m is NaN for missing or unweighted markers
+            e = jnp.where(markers & jnp.isfinite(r.marker_error_m), r.marker_error_m, 0.0)
+            return jnp.sum((e * weights) ** 2)
         x = jnp.where(unknowns & (score(res2) < config.reseed_gain * score(res)), res2.x, x)
     return _solve(model, targets, weights, x, config, config.polish_iterations, kp_targets, kp_weights)
 
