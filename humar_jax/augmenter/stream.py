@@ -288,6 +288,12 @@ def _step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
     return new, jnp.concatenate(outs, axis=-2), jnp.stack(flags, axis=-1)
 
 
+def step_kernel(aug, state: StreamState, kp_world_m, height_m, mass_kg):
+    """One frame, traceable and unchecked, for other jitted kernels (the fused pipeline step):
+    ``(state, kp (..., 26, 3)) -> (state, markers_world_m (..., M, 3), valid (..., P))``."""
+    return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)
+
+
 @jax.jit
 def _step_jit(aug, state, kp_world_m, height_m, mass_kg):
     return _step_kernel(aug, state, kp_world_m, height_m, mass_kg)

@@ -226,7 +226,7 @@ def _check_size(model, p_world_m: np.ndarray, names) -> None:
         )
 
 
-def _first_valid_frame(targets: np.ndarray, min_points: int = MIN_MARKERS) -> int:
+def first_valid_frame(targets: np.ndarray, min_points: int = MIN_MARKERS) -> int:
     valid_frames = np.where(np.isfinite(targets).all(-1).sum(-1) >= min_points)[0]
     if valid_frames.size == 0:
         what = "markers" if targets.shape[-2] == len(MARKER_NAMES) else "joints"
@@ -249,12 +249,12 @@ def solve_chunks(model, targets, keypoints, w, config, batched: bool, on_chunk=N
     tgt32 = targets.astype(np.float32)
     wj = jnp.asarray(w)
     if batched:
-        firsts = [_first_valid_frame(t, min_points) for t in targets]
+        firsts = [first_valid_frame(t, min_points) for t in targets]
         init = _initial_streams(model, jnp.asarray(tgt32[np.arange(len(firsts)), firsts]), wj, config)
         tgt32 = np.moveaxis(tgt32, 1, 0)  # time first for the chunked scan
         keypoints = None if keypoints is None else np.moveaxis(keypoints, 1, 0)
     else:
-        init = ik.initial_pose_jit(model, jnp.asarray(tgt32[_first_valid_frame(targets, min_points)]), wj, config)
+        init = ik.initial_pose_jit(model, jnp.asarray(tgt32[first_valid_frame(targets, min_points)]), wj, config)
 
     def kernel(x, chunk):  # warm start from the previous chunk's last (real) frame
         kp = None if keypoints is None else jnp.asarray(chunk[1])

@@ -60,6 +60,7 @@ FLAGS = {
     1 << 4: "calibrating",  # the subject calibration is still being collected
     1 << 5: "frame_dropped",  # the consumer skipped frames to keep up
     1 << 6: "person_lost",  # no person detected
+    1 << 7: "recognizer_warming",  # the recogniser's window is not yet filled with real frames
 }
 #: Why a datagram was dropped (the receiver's counters).
 DROP_REASONS = ("oversized", "truncated", "bad_magic", "bad_version", "bad_checksum", "malformed", "replayed")
