@@ -1,0 +1,9 @@
+"""The robot side of the human-robot-interaction experiment: a simulated KUKA LBR iiwa 14 holding a
+pen draws on a whiteboard, driven by the recogniser's action labels (docs/robot.md).
+
+* :mod:`~humar_jax.robot.scene`: the packaged MJCF (primitive geometry, Menagerie's kinematics),
+  Menagerie's own model for the check, the scene geometry config and the board frame.
+* :mod:`~humar_jax.robot.commands`: commands, states, the label -> command mapping (data).
+* :mod:`~humar_jax.robot.control`: the force-bounded drawing controller and a C MuJoCo loop.
+* :mod:`~humar_jax.robot.ink`: contact flags -> strokes on the board.
+"""
