@@ -34,6 +34,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("train", "train", "train the action recogniser (AcT-mu-SAR and the paper's variants) on a dataset"),
     ("eval", "evaluate", "evaluate a recogniser checkpoint online on a dataset -> results JSON"),
     ("pose", "pose", "2D pose models: install MediaPipe's BlazePose through pip"),
+    ("run", "run", "videos or 2D keypoint JSON + calibration -> 3D keypoints, markers, angles, action labels"),
     ("udp", "udp", "the recogniser's UDP datagrams: listen on a port and print them"),
 )
 

@@ -258,3 +258,34 @@ def native_stderr_silenced():
         os.dup2(saved, 2)
         os.close(saved)
         os.close(devnull)
+
+
+def check_new_folder(out, option: str = "--out") -> Path:
+    """``out`` must be absent or an empty folder (a new output folder cannot hold the inputs and
+    replaces nothing); its parent must be writable (or creatable). Creates nothing."""
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"{option} {out} exists and is not an empty folder; choose a new one (nothing is replaced, "
+                          "and a new folder cannot hold the inputs)")
+    probe_folder(out.parent, out)
+    return out
+
+
+@contextlib.contextmanager
+def staged_folder(out) -> Iterator[Path]:
+    """A temporary folder beside ``out`` (checked by :func:`check_new_folder`) that becomes ``out``
+    when the block succeeds (Ctrl-C deferred during the rename) and is removed on any error."""
+    import shutil
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield tmp
+        with interrupts.deferred():
+            if out.exists():
+                out.rmdir()  # empty (checked before)
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

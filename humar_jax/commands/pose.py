@@ -54,84 +54,31 @@ def run_install(args: argparse.Namespace) -> int:
 
 
 def run_videos(args: argparse.Namespace) -> int:
-    import json
-    import os
-    import shutil
-    import tempfile
-    import time
-    from pathlib import Path
-
-    from tqdm import tqdm
-
     from humar_jax import interrupts
     from humar_jax.errors import ConfigError
-    from humar_jax.io.openpose_json import frame_json
+    from humar_jax.pose.run import estimate_videos
     from humar_jax.pose.estimate import PoseEstimator, check_backend
     from humar_jax.pose.video import VideoSet
-    from humar_jax.safe_io import probe_folder
+    from humar_jax.safe_io import check_new_folder, staged_folder
     from humar_jax.validate import check_count
 
     check_count("--frames", args.frames, 0, 10_000_000)
     check_backend(args.backend, args.pose_model)
-    out = Path(args.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise ConfigError(f"--out {out} exists and is not an empty folder; choose a new one (nothing is replaced, "
-                          "and a new folder cannot hold the inputs)")
+    out = check_new_folder(args.out)
     videos = VideoSet(args.video)
     names = videos.names
     if len(set(names)) != len(names):
         raise ConfigError(f"two videos share the name {names}: each camera's folder is named after its file")
     est = PoseEstimator(args.backend, len(names), args.pose_model)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    probe_folder(out.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
-        for n in names:
-            (tmp / f"{n}_json").mkdir()
-        total = min(c for c in videos.counts if c > 0) if any(c > 0 for c in videos.counts) else None
-        if args.frames:
-            total = min(total or args.frames, args.frames)
-        sheet, t0, found = [], time.perf_counter(), [0] * len(names)
-        targets = {0} if not total else {0, total // 2, total - 1}
-        last = None
-        times = []
-        for i, t, images in tqdm(videos.frames(args.frames or None), total=total, unit="frame", desc="humar pose",
-                                 disable=True if args.no_progress else None, leave=False):
-            interrupts.checkpoint()
-            xy, conf = est(images)
-            times.append(t.tolist())
-            for v, n in enumerate(names):
-                found[v] += int((conf[v] > 0).any())
-                (tmp / f"{n}_json" / f"{n}.{i:06d}.json").write_text(json.dumps(frame_json(xy[v], conf[v])))
-            last = (i, images, xy, conf)
-            if i in targets:  # the contact sheet: the first, the middle and the last frame set
-                sheet.append(last)
-        frames = len(times)
-        if frames == 0:
-            raise ConfigError("no frame set could be paired from these videos")
-        seconds = time.perf_counter() - t0
-        from humar_jax.pose.sheet import contact_sheet
-
-        if sheet[-1][0] != last[0]:  # the video ended before its stated frame count (or a live camera)
-            sheet.append(last)
-
-        contact_sheet(sheet, names, tmp / "contact_sheet.png")
-        summary = dict(videos=[str(v) for v in args.video], cameras=names, backend=args.backend,
-                       pose_model=args.pose_model, keypoints="halpe26", fps=videos.fps, frames=frames,
-                       frames_with_a_person=dict(zip(names, found)), skipped_to_pair=dict(zip(names, videos.skipped)),
-                       detector_runs=dict(zip(names, est.detector_runs)), seconds=seconds,
-                       ms_per_frame_set=1e3 * seconds / frames, times_s=times)
-        (tmp / "pose.json").write_text(json.dumps(summary, indent=1))
-        with interrupts.deferred():
-            if out.exists():
-                out.rmdir()  # empty (checked above)
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        with staged_folder(out) as tmp:
+            summary = estimate_videos(videos, est, tmp, args.frames, progress=not args.no_progress,
+                                      sources=args.video)
     finally:
         videos.close()
     interrupts.done()
-    print(f"wrote {out}: {frames} frame sets from {len(names)} cameras ({', '.join(f'{n} {k}' for n, k in zip(names, found))}"
-          f" with a person), {1e3 * seconds / frames:.0f} ms per set ({args.backend}); check {out / 'contact_sheet.png'}")
+    found = summary["frames_with_a_person"]
+    print(f"wrote {out}: {summary['frames']} frame sets from {len(names)} cameras "
+          f"({', '.join(f'{n} {k}' for n, k in found.items())} with a person), {summary['ms_per_frame_set']:.0f} ms per "
+          f"set ({args.backend}); check {out / 'contact_sheet.png'}")
     return 0

@@ -44,7 +44,7 @@ from humar_jax.errors import CalibrationError, InputFileError
 from humar_jax.ik import solve as IK
 from humar_jax.pipeline.state import FLAG_BITS, FrameOutput, FusedConfig, FusedParams, PipelineState
 from humar_jax.precision import full_f32
-from humar_jax.recognition.vote import VoteState, vote_step
+from humar_jax.recognition.vote import vote_step
 
 _F = FLAG_BITS
 #: Frames per jitted scan call of the sequence drivers (one shape: the fused step compiles slowly).
@@ -136,7 +136,7 @@ def step_kernel(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, co
         rec_x=rec_x, rec_count=rec_count, tick=state.tick + calibrated.astype(jnp.int32), probs=probs, votes=votes,
     )  # fmt: skip
     out = FrameOutput(
-        kp_world_m=kp, kp_valid=tri.valid, kp_rejected=tri.jump | tri.bone, swapped=tri.swapped, markers_world_m=markers, aug_valid=aug_valid,
+        kp_world_m=kp, kp_valid=tri.valid, kp_rejected=tri.jump | tri.bone, reproj_px=tri.reproj_px, swapped=tri.swapped, markers_world_m=markers, aug_valid=aug_valid,
         q_rad=q, root=jnp.where(calibrated, x[:6], jnp.nan), ik_rms_m=rms, probs=probs, frame_label=frame_label,
         label=label, flags=flags,
     )  # fmt: skip
@@ -222,23 +222,27 @@ def _dt(time_s: np.ndarray) -> np.ndarray:
     return dt
 
 
-def _scan_chunks(params, state, uv, conf, dt, config, batched=False):
-    """The jitted scan in chunks of one fixed length (one compile for any length; the fused step
-    compiles slowly); time is axis 0. The returned carry has also seen the padded frames: not used."""
+def scan_frames(params, state, uv, conf, dt, config, batched=False, on_chunk=None):
+    """The step over frames (time axis 0; with ``batched``, streams on axis 1), a jitted scan in
+    chunks of one fixed length (one compile for any length: the fused step compiles slowly) ->
+    ``(state, FrameOutput)``. The returned state has also seen the last chunk's padding (NaN
+    frames): continue a stream with :func:`step`, not from it."""
     def kernel(s, chunk):
         return _scan(params, s, *chunk, config=config, batched=batched)
 
-    return scan_chunks(kernel, state, (uv, conf, dt), SCAN_CHUNK_FRAMES, (np.nan, 0.0, 1.0))
+    return scan_chunks(kernel, state, (uv, conf, dt), SCAN_CHUNK_FRAMES, (np.nan, 0.0, 1.0), on_chunk=on_chunk)
 
 
-def _calibrated_start(params, state0, uv, conf, dt, time_s, config: FusedConfig, search_s: float, batched: bool):
-    """Run the search range uncalibrated, calibrate as the stage path does, start the IK on the
-    first frame with enough markers -> the calibrated initial state(s) and windows (or reasons)."""
+def _calibrated_start(params, state0, uv, conf, dt, time_s, config: FusedConfig, search_s: float, batched: bool,
+                      body=None):
+    """Run the search range uncalibrated, calibrate as the stage path does (or take ``body``),
+    start the IK on the first frame with enough markers -> the calibrated initial state(s) and
+    windows (``None`` with ``body``) or why a stream did not calibrate."""
     from humar_jax.ik.run import MIN_MARKERS, find_static_window, first_valid_frame
 
     T = len(time_s)
     horizon = min(T, int(np.searchsorted(time_s, time_s[0] + search_s, side="right")) + config.calibration_frames)
-    _, out = _scan_chunks(params, state0, uv[:horizon], conf[:horizon], dt[:horizon], config, batched)
+    _, out = scan_frames(params, state0, uv[:horizon], conf[:horizon], dt[:horizon], config, batched)
     markers = np.asarray(out.markers_world_m, np.float64)
     gated_ok = ~np.asarray(out.kp_rejected).any(-1)  # frames with no point rejected by the gates
     states, windows = [], []
@@ -247,33 +251,42 @@ def _calibrated_start(params, state0, uv, conf, dt, time_s, config: FusedConfig,
         m = markers[:, i] if batched else markers
         ok = gated_ok[:, i] if batched else gated_ok
         st = jax.tree.map(lambda a: a[i], state0) if batched else state0
+        window = None
         try:
-            body, window, _ = find_static_window(m, MARKER_NAMES, time_s[:horizon], float(st.height_m),
-                                                 float(st.mass_kg), config.calibration_frames, frame_ok=ok,
-                                                 max_start_s=search_s)
-        except CalibrationError as exc:
+            if body is None:
+                b, window, _ = find_static_window(m, MARKER_NAMES, time_s[:horizon], float(st.height_m),
+                                                  float(st.mass_kg), config.calibration_frames, frame_ok=ok,
+                                                  max_start_s=search_s)
+            else:
+                b = body
+            first = first_valid_frame(m, MIN_MARKERS)
+        except (CalibrationError, InputFileError) as exc:
             states.append(None), windows.append(str(exc))
             continue
-        first = first_valid_frame(m, MIN_MARKERS)
-        st = _replace(st, body=body, calibrated=jnp.asarray(True))
+        st = _replace(st, body=b, calibrated=jnp.asarray(True))
         states.append(start_ik(params, st, m[first], config)), windows.append(window)
     return states, windows
 
 
 def run_sequence(params: FusedParams, state: PipelineState, uv_px, conf, time_s, config: FusedConfig,
-                 search_s: float = 10.0) -> tuple[FrameOutput, tuple[int, int]]:
+                 search_s: float = 10.0, body=None, on_chunk=None) -> tuple[FrameOutput, tuple[int, int] | None]:
     """A whole recording ``uv_px (T, V, 26, 2)``, ``conf (T, V, 26)``, ``time_s (T,)`` through the
     fused step (see the module docstring): ``-> (FrameOutput with leaves (T, ...), calibration
     window (start, stop))``. Raises ``CalibrationError`` when no window in the first
-    ``search_s`` seconds calibrates."""
+    ``search_s`` seconds calibrates. With a calibrated ``body`` (e.g. from a static trial,
+    :func:`humar_jax.pipeline.offline.calibrate_on`) no window is searched (``None`` returned).
+    ``on_chunk(frames)`` is called after each chunk of the final scan (a progress bar)."""
     uv = np.asarray(uv_px, np.float32)
     cf = np.asarray(conf, np.float32)
     t = np.asarray(time_s, np.float64)
     dt = _dt(t)
-    states, windows = _calibrated_start(params, state, uv, cf, dt, t, config, search_s, batched=False)
+    if uv.ndim != 4 or uv.shape[-2:] != (26, 2) or cf.shape != uv.shape[:-1] or t.shape != uv.shape[:1]:
+        raise InputFileError(f"need uv_px (T, V, 26, 2), conf (T, V, 26), time_s (T,); got {uv.shape}, {cf.shape}, "
+                             f"{t.shape}")
+    states, windows = _calibrated_start(params, state, uv, cf, dt, t, config, search_s, batched=False, body=body)
     if states[0] is None:
         raise CalibrationError(windows[0])
-    _, out = _scan_chunks(params, states[0], uv, cf, dt, config)
+    _, out = scan_frames(params, states[0], uv, cf, dt, config, on_chunk=on_chunk)
     return jax.tree.map(np.asarray, out), windows[0]
 
 
@@ -293,6 +306,6 @@ def run_streams(params: FusedParams, state: PipelineState, uv_px, conf, time_s, 
     keep = [i for i, s in enumerate(states) if s is not None]
     if not keep:
         return None, windows
-    _, out = _scan_chunks(params, stack_states([states[i] for i in keep]), uv[:, keep], cf[:, keep], dt, config,
+    _, out = scan_frames(params, stack_states([states[i] for i in keep]), uv[:, keep], cf[:, keep], dt, config,
                           batched=True)
     return jax.tree.map(np.asarray, out), windows

@@ -147,7 +147,8 @@ class FrameOutput:
 
     Attributes:
         kp_world_m: ``(26, 3)`` triangulated HALPE26 keypoints (NaN: rejected or missing);
-            kp_valid ``(26,)``; kp_rejected ``(26,)`` by the jump or bone gate; swapped ``(V, 3)``: the (view, face/arms/legs) labellings exchanged.
+            kp_valid ``(26,)``; kp_rejected ``(26,)`` by the jump or bone gate; reproj_px ``(26,)`` mean
+            reprojection error over the views used (NaN where not triangulated); swapped ``(V, 3)``: the (view, face/arms/legs) labellings exchanged.
         markers_world_m: ``(43, 3)`` augmented markers (``MARKER_NAMES``); aug_valid ``(2,)``.
         q_rad: ``(22,)``, root: ``(6,)``, ik_rms_m: ``()`` (NaN while calibrating).
         probs: per group ``(C,)``; frame_label ``(G,)`` (arg-max, -1 none); label ``(G,)`` the
@@ -158,6 +159,7 @@ class FrameOutput:
     kp_world_m: jax.Array
     kp_valid: jax.Array
     kp_rejected: jax.Array
+    reproj_px: jax.Array
     swapped: jax.Array
     markers_world_m: jax.Array
     aug_valid: jax.Array
@@ -204,7 +206,6 @@ def make_config(rec, rate_hz: float, *, calibration_s: float = 1.5, vote_s: floa
     window must span the duration it was trained on), an input kind the step cannot compute, or
     out-of-range settings.
     """
-    from humar_jax.recognition.data import INPUT_KINDS  # noqa: F401 (the kinds' one definition)
 
     rate_hz = check_rate_hz("the camera frame rate", rate_hz)
     if rec.input_kind not in FUSED_INPUTS:

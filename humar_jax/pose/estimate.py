@@ -38,6 +38,7 @@ class PoseEstimator:
         from humar_jax.pose.blazepose import BlazePose
 
         self.backend = backend
+        self.pose_model = pose_model
         self._blaze = [BlazePose(models) for _ in range(views)]
         if backend == "rtmpose":
             from humar_jax.pose.rtmpose import RTMPose
