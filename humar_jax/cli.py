@@ -35,6 +35,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("eval", "evaluate", "evaluate a recogniser checkpoint online on a dataset -> results JSON"),
     ("pose", "pose", "2D pose models: install MediaPipe's BlazePose through pip"),
     ("run", "run", "videos or 2D keypoint JSON + calibration -> 3D keypoints, markers, angles, action labels"),
+    ("live", "live", "cameras or videos -> pose -> fused step -> labels over UDP, in real time"),
     ("udp", "udp", "the recogniser's UDP datagrams: listen on a port and print them"),
 )
 

@@ -70,18 +70,21 @@ class PoseEstimator:
         conf = np.where(np.isfinite(xy).all(axis=1), np.clip(score, 0, 1), 0.0)
         return xy, conf
 
-    def __call__(self, images) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, images, views=None) -> tuple[np.ndarray, np.ndarray]:
+        """Halpe-26 ``(xy (n, 26, 2), conf (n, 26))`` of ``images``, one per view; ``views``: which
+        view (tracker) each image is, when not all views have a frame (default ``0..n-1``)."""
         from humar_jax.pose.blazepose import to_halpe26
 
+        views = range(len(images)) if views is None else views
         xy = np.full((len(images), 26, 2), np.nan)
         conf = np.zeros((len(images), 26))
-        for v, img in enumerate(images):
+        for i, (v, img) in enumerate(zip(views, images)):
             if self.backend == "blazepose":
                 lm, _ = self._blaze[v](img)
                 if lm is not None:
-                    xy[v], conf[v] = to_halpe26(lm)
+                    xy[i], conf[i] = to_halpe26(lm)
             else:
-                xy[v], conf[v] = self._rtmpose_view(v, img)
+                xy[i], conf[i] = self._rtmpose_view(v, img)
         return xy, conf
 
     @property

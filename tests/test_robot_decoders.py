@@ -1,0 +1,188 @@
+"""Command decoders against independent references: the vote buffer against a plain NumPy
+re-implementation of the paper's rule on random label streams; the CUSUM decoder against a NumPy
+float64 re-implementation on random probabilities, and hand-worked cases (a clean step change is
+confirmed after the expected number of frames, a single-frame glitch never is, the refractory time
+holds a change back); one interface under jit, vmap (worlds and configs) and scan."""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from humar_jax.errors import ConfigError
+from humar_jax.robot import decoders as D
+
+
+def _probs_for_labels(labels, C, rng, peak=0.7):
+    """``(T, C)`` random probabilities whose argmax is ``labels``."""
+    p = rng.dirichlet(np.full(C, 0.5), size=len(labels)) * (1 - peak)
+    p[np.arange(len(labels)), labels] += peak
+    return p.astype(np.float32)
+
+
+def _vote_reference(labels, frames, C, threshold):
+    """The paper's rule, plainly: the last ``frames`` labels; the most frequent (lowest index on a
+    tie) is confirmed when its count exceeds ``threshold x frames``; else the last one is held."""
+    buf = collections.deque([-1] * frames, maxlen=frames)
+    confirmed, out = -1, []
+    for y in labels:
+        buf.append(int(y))
+        counts = [sum(1 for b in buf if b == c) for c in range(C)]
+        best = max(range(C), key=lambda c: (counts[c], -c))
+        if counts[best] > threshold * frames:
+            confirmed = best
+        out.append(confirmed)
+    return np.array(out)
+
+
+def _cusum_reference(probs, cfg: D.CusumConfig):
+    """The CUSUM decoder in float64 NumPy, written from the module docstring."""
+    p = np.maximum(np.asarray(probs, np.float64), cfg.prob_floor)
+    logp = np.log(p)
+    T, C = p.shape
+    S, confirmed, since, out = np.zeros(C), -1, 1e4, []
+    for t in range(T):
+        e = np.empty(C)
+        for c in range(C):
+            e[c] = logp[t, c] - np.max(np.delete(logp[t], c))
+        e = np.clip(e, -cfg.evidence_clip_nats, cfg.evidence_clip_nats)
+        raw = np.maximum(0.0, S + e - cfg.drift_nats)
+        since = min(since + 1.0 / cfg.frame_rate_hz, 1e4)
+        cand = [c for c in range(C) if raw[c] >= cfg.threshold_nats and c != confirmed]
+        if cand and since >= cfg.refractory_s - 1e-6:
+            confirmed = max(cand, key=lambda c: (raw[c], -c))
+            S, since = np.zeros(C), 0.0
+        else:
+            S = np.minimum(raw, cfg.threshold_nats)
+        out.append(confirmed)
+    return np.array(out)
+
+
+_decode = jax.jit(D.decode)
+
+
+@pytest.mark.parametrize("buffer_s, threshold, C", [(2.0, 0.5, 7), (0.5, 0.6, 10), (3.0, 0.9, 4), (1.0, 0.0, 3)])
+def test_vote_equals_numpy_rule(buffer_s, threshold, C):
+    rng = np.random.default_rng(int(buffer_s * 10 + C))
+    cfg = D.VoteConfig(threshold=threshold, buffer_s=buffer_s)
+    # piecewise-constant streams with noise, so labels do get confirmed and change
+    for _ in range(3):
+        base = np.repeat(rng.integers(0, C, 12), rng.integers(3, 30, 12))
+        labels = np.where(rng.random(base.size) < 0.25, rng.integers(0, C, base.size), base)
+        got = np.asarray(_decode(cfg, _probs_for_labels(labels, C, rng)))
+        np.testing.assert_array_equal(got, _vote_reference(labels, cfg.buffer_frames, C, threshold))
+
+
+@pytest.mark.parametrize("threshold_nats, clip, drift, refractory_s",
+                         [(5.0, 2.0, 0.0, 0.5), (3.0, 1.0, 0.2, 0.0), (8.0, 3.0, 0.5, 1.0)])
+def test_cusum_equals_float64_reference(threshold_nats, clip, drift, refractory_s):
+    rng = np.random.default_rng(7)
+    cfg = D.CusumConfig(threshold_nats=threshold_nats, evidence_clip_nats=clip, drift_nats=drift,
+                        refractory_s=refractory_s)
+    C = 6
+    base = np.repeat(rng.integers(0, C, 20), rng.integers(1, 15, 20))
+    labels = np.where(rng.random(base.size) < 0.2, rng.integers(0, C, base.size), base)
+    probs = np.stack([rng.dirichlet(np.full(C, 0.4) + 4.0 * np.eye(C)[y]) for y in labels]).astype(np.float32)
+    got = np.asarray(_decode(cfg, probs))
+    ref = _cusum_reference(probs, cfg)
+    np.testing.assert_array_equal(got, ref)
+    assert len(set(ref.tolist())) > 2  # the stream did exercise confirmations
+
+
+def _confident(labels, C, top=0.9):
+    p = np.full((len(labels), C), (1 - top) / (C - 1), np.float32)
+    p[np.arange(len(labels)), labels] = top
+    return p
+
+
+def test_clean_step_confirmed_after_expected_frames():
+    C = 3
+    labels = np.r_[np.zeros(30, int), np.ones(30, int)]
+    probs = _confident(labels, C)  # log(0.9 / 0.05) = 2.89 nats per frame, clipped
+    cus = D.CusumConfig(threshold_nats=5.0, evidence_clip_nats=2.0)
+    out = np.asarray(_decode(cus, probs))
+    n = cus.frames_to_confirm()
+    assert n == 3  # ceil(5 / 2)
+    assert (out[:n - 1] == -1).all() and out[n - 1] == 0
+    assert (out[30:30 + n - 1] == 0).all() and (out[30 + n - 1:] == 1).all()  # 0.2 s after the change
+    vote = D.paper_vote_config()
+    out = np.asarray(_decode(vote, probs))
+    # 2 s x 10 Hz = 20 frames; the new label must fill > 10 of them: the 11th frame, 1.0 s later
+    assert (out[30:40] == 0).all() and (out[40:] == 1).all()
+
+
+@pytest.mark.parametrize("cfg", [D.CusumConfig(), D.CusumConfig(threshold_nats=2.5, evidence_clip_nats=2.4),
+                                 D.CusumConfig(refractory_s=0.0, drift_nats=0.0), D.paper_vote_config(),
+                                 D.VoteConfig(threshold=0.5, buffer_s=0.3)])
+def test_single_frame_glitch_never_confirmed(cfg):
+    C = 4
+    labels = np.zeros(60, int)
+    labels[[10, 20, 21 + 1, 30, 45, 59]] = [1, 2, 3, 1, 3, 2]  # isolated wrong frames, even at the end
+    out = np.asarray(_decode(cfg, _confident(labels, C, top=0.999)))  # as confident as it gets
+    assert set(out.tolist()) <= {-1, 0}
+    assert out[-1] == 0
+
+
+def test_cusum_run_length_and_refractory():
+    C, cfg = 3, D.CusumConfig(threshold_nats=5.0, evidence_clip_nats=2.0, refractory_s=1.0)
+    two = np.zeros(40, int)
+    two[20:22] = 1  # 2 frames: 4 nats < 5, not confirmed
+    assert 1 not in np.asarray(_decode(cfg, _confident(two, C)))
+    three = np.zeros(40, int)
+    three[20:23] = 1
+    assert np.asarray(_decode(cfg, _confident(three, C)))[22] == 1
+    # a change 0.3 s after a confirmation waits for the 1.0 s refractory time
+    early = np.r_[np.zeros(3, int), np.ones(20, int)]
+    out = np.asarray(_decode(cfg, _confident(early, C)))
+    assert out[2] == 0 and (out[3:12] == 0).all() and out[12] == 1  # confirmed 1.0 s after frame 2
+
+
+def test_one_interface_jit_vmap_scan():
+    rng = np.random.default_rng(3)
+    C, T, W = 5, 80, 4
+    labels = np.repeat(rng.integers(0, C, (W, 8)), 10, axis=1)
+    probs = np.stack([_probs_for_labels(l, C, rng) for l in labels])
+    for cfg in (D.paper_vote_config(), D.CusumConfig()):
+        state = D.init(cfg, C)
+        step = jax.jit(D.step)
+        loop = []
+        for t in range(T):
+            state, y = step(cfg, state, probs[0, t])
+            loop.append(int(y))
+        batched = np.asarray(jax.jit(jax.vmap(D.decode, (None, 0)))(cfg, probs))
+        np.testing.assert_array_equal(batched[0], loop)
+        for w in range(W):
+            np.testing.assert_array_equal(batched[w], np.asarray(_decode(cfg, probs[w])))
+    # a batch of configs (traced thresholds) in one call, without recompiling per value
+    h = jnp.array([3.0, 5.0, 9.0])
+    cfgs = D.CusumConfig(threshold_nats=h, evidence_clip_nats=jnp.full(3, 2.0), drift_nats=jnp.zeros(3),
+                         refractory_s=jnp.full(3, 0.5), prob_floor=jnp.full(3, 1e-6))
+    out = np.asarray(jax.jit(jax.vmap(D.decode, (0, None)))(cfgs, probs[1]))
+    for i, hi in enumerate([3.0, 5.0, 9.0]):
+        np.testing.assert_array_equal(out[i], np.asarray(_decode(D.CusumConfig(threshold_nats=hi), probs[1])))
+    thr = jnp.array([0.5, 0.8])
+    out = np.asarray(jax.jit(jax.vmap(D.decode, (0, None)))(D.VoteConfig(threshold=thr), probs[1]))
+    np.testing.assert_array_equal(out[1], _vote_reference(probs[1].argmax(1), 20, C, 0.8))
+
+
+def test_bad_configs():
+    with pytest.raises(ConfigError, match="fraction"):
+        D.VoteConfig(threshold=50)
+    with pytest.raises(ConfigError, match="holds no frame"):
+        D.VoteConfig(buffer_s=0.01)
+    with pytest.raises(ConfigError, match="threshold_nats"):
+        D.CusumConfig(threshold_nats=0.0)
+    with pytest.raises(ConfigError, match="refractory_s"):
+        D.CusumConfig(refractory_s=-1.0)
+    with pytest.raises(ConfigError, match=">= 2 classes"):
+        D.init(D.CusumConfig(), 1)
+    with pytest.raises(ConfigError, match="unknown decoder"):
+        D.init(object(), 3)
+    with pytest.raises(ConfigError, match=r"\(C,\)"):
+        D.step(D.CusumConfig(), D.init(D.CusumConfig(), 3), np.ones((2, 3)) / 3)
+    assert D.CusumConfig(threshold_nats=5.0, evidence_clip_nats=2.5).frames_to_confirm() == math.ceil(5 / 2.5)
