@@ -155,3 +155,22 @@ def aug(augmenter_weights):
     from humar_jax.augmenter.net import load_augmenter
 
     return load_augmenter(augmenter_weights)
+
+
+@pytest.fixture(scope="session")
+def fused_setup(tmp_path_factory, aug):
+    """A one-trial HUMAR-S dataset (20 s at 10 Hz) with the fused step's config and parameters for
+    the shipped recogniser: shared by the fused-step and live-loop tests (one compile)."""
+    from humar_jax.pipeline import state as ST
+    from humar_jax.recognition import checkpoint
+    from humar_jax.synth import sessions
+    from humar_jax.synth.files import SynthDataset, write_dataset
+    from humar_jax.synth.render import RenderConfig
+
+    d = tmp_path_factory.mktemp("fused") / "ds"
+    write_dataset(d, sessions.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=20.0, rate_hz=10.0),
+                  RenderConfig(), seed=11, progress=False)
+    ds = SynthDataset(d)
+    rec = checkpoint.load("default")
+    return dict(ds=ds, rec=rec, cfg=ST.make_config(rec, ds.rate_hz), par=ST.make_params(rec, ds.rig(), aug),
+                subj=ds.subject(1), trial=ds.trial(1, 1), aug=aug)

@@ -12,24 +12,11 @@ import pytest
 from humar_jax.pipeline import fused as FU
 from humar_jax.pipeline import state as ST
 from humar_jax.recognition.vote import vote_sequence
-from humar_jax.synth import sessions as S
-from humar_jax.synth.files import SynthDataset, write_dataset
-from humar_jax.synth.render import RenderConfig
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory, aug):
-    from humar_jax.recognition import checkpoint as C
-
-    d = tmp_path_factory.mktemp("fused") / "ds"
-    write_dataset(d, S.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=20.0, rate_hz=10.0),
-                  RenderConfig(), seed=11, progress=False)
-    ds = SynthDataset(d)
-    rec = C.load("default")
-    cfg = ST.make_config(rec, ds.rate_hz)
-    par = ST.make_params(rec, ds.rig(), aug)
-    subj = ds.subject(1)
-    return dict(ds=ds, rec=rec, cfg=cfg, par=par, subj=subj, trial=ds.trial(1, 1), aug=aug)
+def setup(fused_setup):
+    return fused_setup
 
 
 @pytest.fixture(scope="module")

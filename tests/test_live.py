@@ -17,25 +17,13 @@ from conftest import require
 from humar_jax.io.udp import ActionReceiver
 from humar_jax.pipeline import live as L
 from humar_jax.pipeline import state as ST
-from humar_jax.synth import sessions as S
-from humar_jax.synth.files import SynthDataset, write_dataset
-from humar_jax.synth.render import RenderConfig
 
 B = ST.FLAG_BITS
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory, aug):
-    from humar_jax.recognition import checkpoint as C
-
-    d = tmp_path_factory.mktemp("live") / "ds"  # the same dataset as test_fused: its compiled step is reused
-    write_dataset(d, S.SessionConfig(num_subjects=1, trials_per_subject=1, trial_duration_s=20.0, rate_hz=10.0),
-                  RenderConfig(), seed=11, progress=False)
-    ds = SynthDataset(d)
-    rec = C.load("default")
-    cfg = ST.make_config(rec, ds.rate_hz)
-    par = ST.make_params(rec, ds.rig(), aug)
-    return dict(ds=ds, cfg=cfg, par=par, subj=ds.subject(1), trial=ds.trial(1, 1))
+def setup(fused_setup):
+    return fused_setup
 
 
 def _faulty_sources(trial, n):

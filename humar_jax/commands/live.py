@@ -73,7 +73,7 @@ def _check(args) -> None:
 def _sources(args, rig):
     """(per view: a frame iterator, rate Hz)."""
     from humar_jax.errors import ConfigError
-    from humar_jax.pipeline.live import camera_frames, video_frames
+    from humar_jax.pipeline.live import capture_frames
 
     if args.pose:
         from humar_jax.pipeline.offline import read_json_folders
@@ -97,8 +97,8 @@ def _sources(args, rig):
         vs = VideoSet(args.video)  # checks every file opens, reads its rate
         rate = args.rate or max(vs.fps)
         vs.close()
-        return [video_frames(p) for p in args.video], rate
-    return [camera_frames(i) for i in args.cams], args.rate
+        return [capture_frames(p) for p in args.video], rate
+    return [capture_frames(int(i)) for i in args.cams], args.rate
 
 
 def run(args: argparse.Namespace) -> int:

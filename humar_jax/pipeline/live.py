@@ -73,11 +73,14 @@ class Mailbox:
         return None if self._taken or self._frame is None else self._frame.t_s
 
 
-def video_frames(path, realtime: bool = True) -> Iterator[tuple[int, float, np.ndarray]]:
-    """``(index, seconds from the start, image)`` of a video file, at its own frame rate."""
+def capture_frames(source) -> Iterator[tuple[int, float | None, np.ndarray]]:
+    """``(index, t, image)`` of an OpenCV source: a video file (``t`` = seconds from its start at its
+    own frame rate: the producer plays it as a camera) or a camera index (``t`` None: stamped on
+    arrival, as the device gives frames)."""
     import cv2
 
-    cap = cv2.VideoCapture(str(path))
+    is_camera = isinstance(source, int)
+    cap = cv2.VideoCapture(source if is_camera else str(source))
     fps = cap.get(cv2.CAP_PROP_FPS)
     fps = fps if np.isfinite(fps) and fps > 0 else 30.0
     try:
@@ -86,24 +89,7 @@ def video_frames(path, realtime: bool = True) -> Iterator[tuple[int, float, np.n
             ok, img = cap.read()
             if not ok:
                 return
-            yield k, k / fps, img
-            k += 1
-    finally:
-        cap.release()
-
-
-def camera_frames(index: int) -> Iterator[tuple[int, float | None, np.ndarray]]:
-    """Frames of an OpenCV camera index as the device gives them (no pacing: ``t`` None = now)."""
-    import cv2
-
-    cap = cv2.VideoCapture(int(index))
-    try:
-        k = 0
-        while True:
-            ok, img = cap.read()
-            if not ok:
-                return
-            yield k, None, img
+            yield k, None if is_camera else k / fps, img
             k += 1
     finally:
         cap.release()
