@@ -6,4 +6,10 @@ pen draws on a whiteboard, driven by the recogniser's action labels (docs/robot.
 * :mod:`~humar_jax.robot.commands`: commands, states, the label -> command mapping (data).
 * :mod:`~humar_jax.robot.control`: the force-bounded drawing controller and a C MuJoCo loop.
 * :mod:`~humar_jax.robot.ink`: contact flags -> strokes on the board.
+* :mod:`~humar_jax.robot.decoders`: labels' probabilities -> confirmed labels (the paper's vote
+  buffer, a CUSUM decoder), pure and jittable.
+* :mod:`~humar_jax.robot.trials`: simulated label streams (the square protocol with recognition
+  errors at measured confusion rates), decoding to commands, latency / spurious metrics.
+* :mod:`~humar_jax.robot.rollouts`: batched physics of those trials, C MuJoCo or MJX, and the
+  square's closure metrics.
 """
