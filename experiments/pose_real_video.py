@@ -1,5 +1,6 @@
-"""Real video to 3D keypoints: `humar pose` (BlazePose) on the Pose2Sim demo's four balancing-trial
-videos, `humar triangulate` with its calibration, against Pose2Sim's own OpenPose-based TRC.
+"""Real video to 3D keypoints and angles: `humar run --video` (BlazePose, then the fused step) on the
+Pose2Sim demo's four balancing-trial videos with its calibration, against Pose2Sim's own
+OpenPose-based TRC and OpenSim's reference angles.
 
     python experiments/pose_real_video.py [--work out/pose_real_video]
 
@@ -56,44 +57,36 @@ PAIRS = {f"{a}_{s}": f"{b}_{s}" for s in "rl" for a, b in (
     ("ankle_dorsiflexion", "ankle_angle"))}
 
 
-def joint_angles(trial: Path, calib: Path, work: Path, pose: Path) -> dict:
-    """The whole chain on video: the static trial's videos too, both triangulated, augmented
-    (`humar augment`), `humar ik --static-trc`, against OpenSim's reference angles (Pose2Sim's
-    OpenPose-based `*_LSTM.mot`): Pearson r and mean offset per DoF."""
+def run_chain(trial: Path, calib: Path, work: Path, cams, static: Path) -> dict:
+    """`humar run --video` (BlazePose -> fused step) on ``cams``, the static trial's videos
+    calibrating the subject; its TRC vs Pose2Sim's and its angles vs OpenSim's reference."""
+    name = "cams" + "".join(map(str, cams))
+    out = work / name
+    if not (out / "summary.json").is_file():
+        sel = [] if len(cams) == 4 else ["--cameras", ",".join(str(c - 1) for c in cams)]
+        _cli("run", "--calib", calib, "--video", *[trial / "videos" / f"cam0{c}.mp4" for c in cams], "--static-video",
+             *[static / "videos" / f"cam0{c}.mp4" for c in cams], "--height", "1.72", "--mass", "70", "--out", out,
+             "--no-progress", *sel)
+    s = json.loads((out / "summary.json").read_text())
+    return dict(summary={k: s[k] for k in ("frames", "points_triangulated", "frames_all_points", "mean_reprojection_px",
+                                          "ik_rms_mm", "ms_per_frame", "pose_seconds")},
+                angles=angles_vs_reference(out / f"{name}.mot", trial), trc=str(out / f"{name}.trc"))
+
+
+def angles_vs_reference(mot: Path, trial: Path) -> dict:
     from humar_jax.io.mot import mot_column, read_mot
 
-    static = trial.parent / "S00_P00_T00_StaticTrial"
-    spose = work / "static_pose"
-    if not (spose / "pose.json").is_file():
-        _cli("pose", "--video", *[static / "videos" / f"cam0{c}.mp4" for c in (1, 2, 3, 4)], "--out", spose,
-             "--no-progress")
-    for name, folder in (("static", spose), ("bal", pose)):
-        _cli("triangulate", "--calib", calib, "--pose", *[folder / f"cam0{c}_json" for c in (1, 2, 3, 4)],
-             "--skeleton", "halpe26", "--out", work / f"{name}.trc")
-        _cli("augment", "--trc", work / f"{name}.trc", "--height", "1.72", "--mass", "70", "--out",
-             work / f"{name}_lstm.trc")
-    try:
-        _cli("ik", "--trc", work / "bal_lstm.trc", "--static-trc", work / "static_lstm.trc", "--height", "1.72",
-             "--mass", "70", "--out", work / "bal.mot")
-        calibration = "the static trial's videos"
-    except subprocess.CalledProcessError as exc:  # the 13-frame static trial can be too short for the augmenter
-        calibration = "--static auto on the balancing trial (the static trial failed: " + \
-            (exc.stderr or "").strip().splitlines()[-1][:160] + ")"
-        _cli("ik", "--trc", work / "bal_lstm.trc", "--static", "auto", "--height", "1.72", "--mass", "70", "--out",
-             work / "bal.mot")
-    ours_c, ours, _ = read_mot(work / "bal.mot")
+    ours_c, ours, _ = read_mot(mot)
     ref_path = trial.parent / "S00_P00_OpenSim_reference" / "S00_P00_T01_BalancingTrial_filt_butterworth_0-100_LSTM.mot"
     ref_c, ref, _ = read_mot(ref_path)
     t, tr = mot_column(ours_c, ours, "time"), mot_column(ref_c, ref, "time")
-    out = dict(reference=str(ref_path), calibration=calibration, per_dof={})
+    out = {}
     for a, b in PAIRS.items():
         r_ref = np.interp(t, tr, mot_column(ref_c, ref, b), left=np.nan, right=np.nan)
         est = mot_column(ours_c, ours, a)
         ok = np.isfinite(r_ref) & np.isfinite(est)
-        out["per_dof"][a] = dict(r=float(np.corrcoef(est[ok], r_ref[ok])[0, 1]), offset_deg=float(np.mean(est[ok] - r_ref[ok])),
-                                 rmse_deg=float(np.sqrt(np.mean((est[ok] - r_ref[ok]) ** 2))), frames=int(ok.sum()))
-        d = out["per_dof"][a]
-        print(f"{a}: r {d['r']:.3f}, offset {d['offset_deg']:+.1f} deg, RMSE {d['rmse_deg']:.1f} deg", flush=True)
+        out[a] = dict(r=float(np.corrcoef(est[ok], r_ref[ok])[0, 1]), offset_deg=float(np.mean(est[ok] - r_ref[ok])),
+                      rmse_deg=float(np.sqrt(np.mean((est[ok] - r_ref[ok]) ** 2))), frames=int(ok.sum()))
     return out
 
 
@@ -104,49 +97,41 @@ def main() -> None:
     args = ap.parse_args()
     demo = shared / "pose2sim_demo"
     trial = demo / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
+    static = trial.parent / "S00_P00_T00_StaticTrial"
     calib = demo / "S00_Calibration" / "Calib_qualisys.toml"
     ref = trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc"
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    pose = work / "pose"
     t0 = time.perf_counter()
-    if not (pose / "pose.json").is_file():
-        _cli("pose", "--video", *[trial / "videos" / f"cam0{c}.mp4" for c in (1, 2, 3, 4)], "--out", pose, "--no-progress")
-    pose_s = time.perf_counter() - t0
-    summary = json.loads((pose / "pose.json").read_text())
-    res = dict(machine=machine_info("pose on real video"), load=load_info(), pose=summary | {"times_s": None},
-               pose_seconds=pose_s, reference=str(ref), runs={})
+    res = dict(machine=machine_info("humar run --video on real video"), load=load_info(), reference=str(ref), runs={})
     for name, cams in (("4 cameras", (1, 2, 3, 4)), ("cam01 + cam02", (1, 2)), ("cam01 + cam03", (1, 3))):
-        trc = work / f"bal_{''.join(map(str, cams))}.trc"
-        sel = [] if len(cams) == 4 else ["--cameras", ",".join(f"cam_0{c}" for c in cams)]
-        log = _cli("triangulate", "--calib", calib, "--pose", *[pose / f"cam0{c}_json" for c in cams], "--skeleton",
-                   "halpe26", "--out", trc, *sel)
-        res["runs"][name] = compare(trc, ref) | dict(log=[l.strip() for l in log.splitlines() if "swap" in l or "excluded" in l])
-        r = res["runs"][name]
-        print(f"{name}: triangulated {r['triangulated']:.0%}, median {r['median_mm']:.0f} mm, p95 {r['p95_mm']:.0f} mm",
-              flush=True)
-    res["angles"] = joint_angles(trial, calib, work, pose)
+        r = run_chain(trial, calib, work, cams, static)
+        r |= compare(Path(r.pop("trc")), ref)
+        res["runs"][name] = r
+        print(f"{name}: triangulated {r['triangulated']:.0%}, median {r['median_mm']:.0f} mm, p95 {r['p95_mm']:.0f} mm, "
+              f"reprojection {r['summary']['mean_reprojection_px']:.1f} px; " +
+              ", ".join(f"{k} r {v['r']:.2f}" for k, v in r["angles"].items()), flush=True)
+    res["seconds"] = time.perf_counter() - t0
     out = ROOT / "results"
     (out / "pose_real_video.json").write_text(json.dumps(res, indent=1))
-    lines = ["# Real video -> 3D keypoints (experiments/pose_real_video.py)", "",
-             f"Machine: {res['machine'].get('cpu')}; `humar pose` (BlazePose) on the Pose2Sim demo's four 1080 x 1920 "
-             f"60-fps balancing-trial videos ({summary['frames']} frame sets, {summary['ms_per_frame_set']:.0f} ms per set "
-             f"of four views), `humar triangulate --skeleton halpe26` with the demo's calibration, against Pose2Sim's "
-             "OpenPose-based TRC (issue 11's bounds: >= 95 % triangulated, median <= 50 mm, p95 <= 130 mm).", "",
-             "| cameras | triangulated | median (mm) | p95 (mm) | " + " | ".join(JOINTS) + " |",
-             "|---|---|---|---|" + "---|" * len(JOINTS)]
+    lines = ["# Real video -> 3D keypoints and joint angles (experiments/pose_real_video.py)", "",
+             f"Machine: {res['machine'].get('cpu')}; `humar run --video` (BlazePose, then the fused step: swap repair, "
+             "view exclusion at 30 px, augmenter, IK on a body calibrated on the static trial's videos, recogniser) on "
+             "the Pose2Sim demo's 1080 x 1920 60-fps balancing-trial videos, against Pose2Sim's OpenPose-based TRC "
+             "(issue 11's bounds: >= 95 % of frames triangulated, median <= 50 mm, p95 <= 130 mm) and OpenSim's "
+             "reference angles (`S00_P00_OpenSim_reference/*_LSTM.mot`).", "",
+             "| cameras | triangulated | median (mm) | p95 (mm) | reprojection (px) | " + " | ".join(JOINTS) + " |",
+             "|---|---|---|---|---|" + "---|" * len(JOINTS)]
     for name, r in res["runs"].items():
         lines.append(f"| {name} | {r['triangulated']:.0%} | {r['median_mm']:.0f} | {r['p95_mm']:.0f} | "
+                     f"{r['summary']['mean_reprojection_px']:.1f} | "
                      + " | ".join(f"{r['per_joint'][j]['median_mm']:.0f} / {r['per_joint'][j]['p95_mm']:.0f}" for j in JOINTS)
                      + " |")
-    lines += ["", "Per joint: median / p95 mm. Swap repair and view exclusion, as `humar triangulate` reported them:", ""]
+    lines += ["", "Per joint: median / p95 mm. Triangulated: frames with all twelve joints.", "",
+              "## Joint angles vs OpenSim's reference: r (RMSE deg)", "",
+              "| cameras | " + " | ".join(PAIRS) + " |", "|---|" + "---|" * len(PAIRS)]
     for name, r in res["runs"].items():
-        lines += [f"- {name}: " + "; ".join(r["log"])]
-    lines += ["", "## Joint angles on video vs OpenSim's reference (Pose2Sim's OpenPose chain)", "",
-              "`humar pose` -> triangulate -> augment -> `humar ik`, subject calibrated on "
-              f"{res['angles']['calibration']}, against `S00_P00_OpenSim_reference/*_LSTM.mot`:", "", "| DoF | r | mean offset (deg) | RMSE (deg) |",
-              "|---|---|---|---|"]
-    lines += [f"| {k} | {v['r']:.3f} | {v['offset_deg']:+.1f} | {v['rmse_deg']:.1f} |" for k, v in res["angles"]["per_dof"].items()]
+        lines.append(f"| {name} | " + " | ".join(f"{v['r']:.2f} ({v['rmse_deg']:.0f})" for v in r["angles"].values()) + " |")
     (out / "pose_real_video.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

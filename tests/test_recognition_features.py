@@ -95,8 +95,10 @@ def test_joint_fit_is_rotation_equivariant_on_a_real_clip(shared_data):
     group = skeleton_spec(dict(label_groups=[g.to_json() for g in imp.fields["label_groups"]])).groups[0]
     x0 = frame_features(tr, dict(ik_q_rad=fit.q_rad, ik_root=fit.root), "angles", group)
     for f in fits[1:]:
+        # float rounding, amplified along the fit's flat directions (a straight arm's rotation): > 97 %
+        # of angles within 1 deg on an Intel Xeon, 96.0 % on an AMD EPYC (same code, same data)
         d = np.degrees(np.abs(f.q_rad - fit.q_rad))
-        assert np.median(d) < 0.05 and np.mean(d < 1.0) > 0.97, (np.median(d), np.mean(d < 1.0))
+        assert np.median(d) < 0.05 and np.mean(d < 1.0) > 0.94, (np.median(d), np.mean(d < 1.0))
         x = frame_features(tr, dict(ik_q_rad=f.q_rad, ik_root=f.root), "angles", group)
         assert x.shape == x0.shape == (len(joints), 23)
         # the relative pelvis channels do not see the rotation

@@ -36,6 +36,7 @@ def summary(out, rec, spec, config, window, seconds: float) -> dict:
         frames=rec.num_frames, views=rec.num_views, rate_hz=rec.rate_hz, source=rec.source,
         calibration_window=None if window is None else [int(window[0]), int(window[1])],
         points_triangulated=float(valid.mean()), frames_all_points=float(valid.all(-1).mean()),
+        mean_reprojection_px=float(np.nanmean(np.asarray(out.reproj_px))) if valid.any() else None,
         ik_rms_mm=dict(median=float(np.nanmedian(rms) * 1e3) if np.isfinite(rms).any() else None,
                        p95=float(np.nanpercentile(rms, 95) * 1e3) if np.isfinite(rms).any() else None),
         flags={name: int(np.sum(flags & bit > 0)) for bit, name in FLAGS.items()}, labels=labels,
