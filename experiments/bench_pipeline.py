@@ -90,6 +90,7 @@ def stage_latency(par, st, cfg, trial, t0, reps, secs, frames_paced) -> list[dic
     from humar_jax.augmenter.stream import _step_jit
     from humar_jax.ik import solve as IK
     from humar_jax.pipeline import fused as FU
+    from humar_jax.pipeline.state import unflatten_params
     from humar_jax.recognition.model import predict_last
 
     uv, cf = trial["kp2d_px"], trial["kp2d_conf"]
@@ -100,6 +101,7 @@ def stage_latency(par, st, cfg, trial, t0, reps, secs, frames_paced) -> list[dic
     _, out = FU.step(par, st, uv[t0], cf[t0], dt, config=cfg)
     kp, mk = out.kp_world_m, out.markers_world_m
     windows = [jnp.asarray(b)[None] for b in st.rec_x]
+    rec_params = [unflatten_params(g.params, s) for g, s in zip(par.groups, cfg.groups)]
 
     def frame(i):
         return t0 + i % (T - t0)
@@ -109,7 +111,7 @@ def stage_latency(par, st, cfg, trial, t0, reps, secs, frames_paced) -> list[dic
                                                                   tri_config=cfg.triangulation, config=cfg.consistency)[1].p_world_m,
         "augmenter step (2 LSTM sub-steps)": lambda i: _step_jit(par.aug, st.aug, kp, st.height_m, st.mass_kg)[1],
         "IK (warm 8 + arm re-seed 8 + polish 2)": lambda i: IK.solve_frame_jit(st.body, mk, par.ik_weights, st.x_ik, cfg.ik).x,
-        "recogniser, both groups": lambda i: [predict_last(g.params, s.model, w) for g, s, w in zip(par.groups, cfg.groups, windows)],
+        "recogniser, both groups": lambda i: [predict_last(p, s.model, w) for p, s, w in zip(rec_params, cfg.groups, windows)],
     }
 
     def fused(i):

@@ -42,7 +42,7 @@ from humar_jax.body.model import MARKER_NAMES
 from humar_jax.chunks import scan_chunks
 from humar_jax.errors import CalibrationError, InputFileError
 from humar_jax.ik import solve as IK
-from humar_jax.pipeline.state import FLAG_BITS, FrameOutput, FusedConfig, FusedParams, PipelineState
+from humar_jax.pipeline.state import FLAG_BITS, FrameOutput, FusedConfig, FusedParams, PipelineState, unflatten_params
 from humar_jax.precision import full_f32
 from humar_jax.recognition.vote import vote_step
 
@@ -82,15 +82,17 @@ def _recognise(params: FusedParams, state: PipelineState, x_all, push, config: F
         z = jnp.where(jnp.isfinite(z), z, 0.0).astype(jnp.float32)
         pushed = jnp.where(first, jnp.broadcast_to(z, buf.shape), jnp.concatenate([buf[1:], z[None]], axis=0))
 
-        def label_window(w, gp=gp, g=g):
-            return jax.nn.softmax(window_logits(gp.params, g.model, w[None]), axis=-1)[0]
+        def label_window(w, flat, g=g):
+            return jax.nn.softmax(window_logits(unflatten_params(flat, g), g.model, w[None]), axis=-1)[0]
 
         new_buf = jnp.where(push, pushed, buf)
-        p = jax.lax.cond(push, label_window, lambda w, p_prev=p_prev: p_prev, new_buf)
+        p = jax.lax.cond(push, label_window, lambda w, flat, p_prev=p_prev: p_prev, new_buf, gp.params)
         fl = jnp.where(jnp.all(jnp.isfinite(p)), jnp.argmax(p).astype(jnp.int32), -1)
         v_new = vote_step(vs, fl, g.num_classes, config.vote_threshold)
         vs = jax.tree.map(lambda a, b: jnp.where(push, a, b), v_new, vs)
         rec_x.append(new_buf), probs.append(p), votes.append(vs), frame_label.append(fl), label.append(vs.confirmed)
+    if not config.groups:  # kinematics only: no recogniser
+        return (), (), (), jnp.zeros((0,), jnp.int32), jnp.zeros((0,), jnp.int32)
     return tuple(rec_x), tuple(probs), tuple(votes), jnp.stack(frame_label), jnp.stack(label)
 
 

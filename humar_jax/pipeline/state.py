@@ -41,12 +41,38 @@ FUSED_INPUTS = ("angles", "jcp", "markers")
 
 @dataclass(frozen=True)
 class GroupSpec:
-    """One label group's static part: name, model config, input kind and columns, class count."""
+    """One label group's static part: name, model config, input kind and columns, class count, and
+    the layout of its parameters (``param_tree``, ``param_shapes``: they travel as one flat vector,
+    see :func:`unflatten_params`)."""
 
     name: str
     model: object  # humar_jax.recognition.model.ModelConfig (frozen, hashable)
     columns: tuple[int, ...]  # indices into q_rad (angles) or the flattened points (jcp, markers)
     num_classes: int
+    param_tree: object = None  # jax PyTreeDef (hashable)
+    param_shapes: tuple[tuple[int, ...], ...] = ()
+
+
+def flatten_params(params) -> tuple[jax.Array, object, tuple[tuple[int, ...], ...]]:
+    """A model's parameter pytree -> ``(flat float32 vector, treedef, leaf shapes)``.
+
+    Why flat: XLA on the CPU pays about 2 us per buffer that enters a conditional, every call, and
+    the recogniser's 71 leaves per group sat in a ``lax.cond`` taken one frame in three: measured
+    0.18 ms per group per untaken branch with the pytree, 0.04 ms with one vector (and the model
+    itself 0.33 -> 0.17 ms)."""
+    leaves, tree = jax.tree.flatten(params)
+    flat = jnp.concatenate([jnp.ravel(jnp.asarray(a, jnp.float32)) for a in leaves])
+    return flat, tree, tuple(tuple(int(d) for d in np.shape(a)) for a in leaves)
+
+
+def unflatten_params(flat, spec: GroupSpec):
+    """Inverse of :func:`flatten_params` (traceable: static slices)."""
+    out, i = [], 0
+    for shape in spec.param_shapes:
+        n = int(np.prod(shape, dtype=np.int64))
+        out.append(flat[i:i + n].reshape(shape))
+        i += n
+    return jax.tree.unflatten(spec.param_tree, out)
 
 
 @dataclass(frozen=True)
@@ -88,7 +114,10 @@ class FusedConfig:
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class GroupParams:
-    params: dict
+    """One group's traced parameters: ``params`` the model's as one flat vector
+    (:func:`flatten_params`), ``mean``/``std`` its input normalisation."""
+
+    params: jax.Array
     mean: jax.Array
     std: jax.Array
 
@@ -191,8 +220,9 @@ def _group_specs(rec) -> tuple[tuple[GroupSpec, ...], tuple[GroupParams, ...]]:
         if len(cols) != m.config.num_inputs:
             raise ConfigError(f"group {g.name!r}: the checkpoint's model takes {m.config.num_inputs} inputs, "
                               f"the {rec.input_kind!r} input gives {len(cols)}")
-        specs.append(GroupSpec(g.name, m.config, cols, int(m.config.num_classes)))
-        params.append(GroupParams(m.params, jnp.asarray(m.norm.mean), jnp.asarray(m.norm.std)))
+        flat, tree, shapes = flatten_params(m.params)
+        specs.append(GroupSpec(g.name, m.config, cols, int(m.config.num_classes), tree, shapes))
+        params.append(GroupParams(flat, jnp.asarray(m.norm.mean), jnp.asarray(m.norm.std)))
     return tuple(specs), tuple(params)
 
 
