@@ -37,6 +37,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("run", "run", "videos or 2D keypoint JSON + calibration -> 3D keypoints, markers, angles, action labels"),
     ("live", "live", "cameras or videos -> pose -> fused step -> labels over UDP, in real time"),
     ("udp", "udp", "the recogniser's UDP datagrams: listen on a port and print them"),
+    ("robot", "robot", "the robot process: UDP labels -> commands -> the simulated KUKA pen, in real time"),
 )
 
 

@@ -12,4 +12,6 @@ pen draws on a whiteboard, driven by the recogniser's action labels (docs/robot.
   errors at measured confusion rates), decoding to commands, latency / spurious metrics.
 * :mod:`~humar_jax.robot.rollouts`: batched physics of those trials, C MuJoCo or MJX, and the
   square's closure metrics.
+* :mod:`~humar_jax.robot.server`: the robot process (``humar robot``): UDP datagrams -> decoder ->
+  commands -> the simulation, paced by the wall clock; survives garbage and a silent sender.
 """
