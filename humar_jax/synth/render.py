@@ -84,7 +84,14 @@ def detect_2d(rig: cameras.CameraRig, kp_world_m: np.ndarray, rate_hz: float, no
 def render_trial(config: SessionConfig, render: RenderConfig, subject: Subject, trial: int,
                  cue_kinds: np.ndarray, seed: int) -> dict[str, np.ndarray]:
     """All arrays of one trial (see ``docs/dataset.md`` for names, shapes and units)."""
-    plan: TrialPlan = plan_trial(config, subject, trial, cue_kinds, seed)
+    return render_plan(config, render, plan_trial(config, subject, trial, cue_kinds, seed), seed)
+
+
+def render_plan(config: SessionConfig, render: RenderConfig, plan: TrialPlan, seed: int) -> dict[str, np.ndarray]:
+    """:func:`render_trial` of a given ``plan`` (e.g. :func:`humar_jax.synth.sessions.scripted_plan`):
+    ``config`` gives the rate and the duration (``trial_duration_s``), ``seed`` the subject's
+    generator body and the motion, rig and detector noise streams (with ``plan.trial``)."""
+    subject, trial = plan.subject, plan.trial
     body, _ = GB.subject_body(subject, render.body, seed)  # one body per subject, all trials
     rate = float(config.rate_hz)
     fac = internal_factor(rate)

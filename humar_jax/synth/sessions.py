@@ -219,36 +219,102 @@ def plan_trial(config: SessionConfig, subject: Subject, trial: int, cue_kinds: n
             variant = int(rng.integers(len(A.BACKGROUND_VARIANTS))) if k == A.BACKGROUND else -1
             upper.append(Segment(int(k), onset, dur(0.5, 1.0), variant))
             continue
-        if k == state:
-            continue
-        t = onset
-        if state in (A.SITTING, A.SQUATTING):  # leave the seat / squat first
-            d = dur(1.4, 2.2)
-            lower.append(Segment(A.STANDING_UP, t, d))
-            t += d
-            state = A.STANDING
-            if k == A.STANDING:
-                lower.append(Segment(A.STANDING, t, 0.3))
-                continue
-        elif state == A.WALKING and k in (A.SITTING, A.SQUATTING):  # stop walking, then go down
-            d = dur(0.8, 1.2)
-            lower.append(Segment(A.STANDING, t, d, variant=1))  # variant 1: deceleration, labelled walking
-            t += d
-        if k == A.WALKING:
-            lower.append(Segment(A.WALKING, t, dur(0.7, 1.0)))
-        elif k == A.STANDING:
-            lower.append(Segment(A.STANDING, t, dur(0.8, 1.2)))
-        elif k == A.SITTING:
-            d = dur(1.5, 2.4)
-            lower.append(Segment(A.SITTING_DOWN, t, d))
-            lower.append(Segment(A.SITTING, t + d, 0.0))
-        elif k == A.SQUATTING:
-            d = dur(1.3, 2.1)
-            lower.append(Segment(A.SQUATTING_DOWN, t, d))
-            lower.append(Segment(A.SQUATTING, t + d, 0.0))
-        state = int(k)
+        state = _go_to(lower, state, int(k), onset, dur)
     facing = float(np.deg2rad(rng.uniform(-25.0, 25.0)))
     return TrialPlan(subject, int(trial), times, kinds, tuple(lower), tuple(upper), chair, facing)
+
+
+def _go_to(lower: list, state: int, k: int, onset: float, dur) -> int:
+    """Append to ``lower`` the segments that take the lower body from posture ``state`` to the cued
+    posture ``k`` (``LOWER_COMMANDS``) from ``onset`` on, with the grammar's transitory motions
+    (module docstring); ``dur(lo, hi)`` draws a transition duration. Returns the new posture."""
+    if k == state:
+        return state
+    t = onset
+    if state in (A.SITTING, A.SQUATTING):  # leave the seat / squat first
+        d = dur(1.4, 2.2)
+        lower.append(Segment(A.STANDING_UP, t, d))
+        t += d
+        state = A.STANDING
+        if k == A.STANDING:
+            lower.append(Segment(A.STANDING, t, 0.3))
+            return state
+    elif state == A.WALKING and k in (A.SITTING, A.SQUATTING):  # stop walking, then go down
+        d = dur(0.8, 1.2)
+        lower.append(Segment(A.STANDING, t, d, variant=1))  # variant 1: deceleration, labelled walking
+        t += d
+    if k == A.WALKING:
+        lower.append(Segment(A.WALKING, t, dur(0.7, 1.0)))
+    elif k == A.STANDING:
+        lower.append(Segment(A.STANDING, t, dur(0.8, 1.2)))
+    elif k == A.SITTING:
+        d = dur(1.5, 2.4)
+        lower.append(Segment(A.SITTING_DOWN, t, d))
+        lower.append(Segment(A.SITTING, t + d, 0.0))
+    elif k == A.SQUATTING:
+        d = dur(1.3, 2.1)
+        lower.append(Segment(A.SQUATTING_DOWN, t, d))
+        lower.append(Segment(A.SQUATTING, t + d, 0.0))
+    return int(k)
+
+
+#: A lower-body cue naming a transitory motion asks for the posture it leads to.
+_CUED_POSTURE = {A.SITTING_DOWN: A.SITTING, A.SQUATTING_DOWN: A.SQUATTING, A.STANDING_UP: A.STANDING}
+
+
+def _label_id(label, allowed: tuple[int, ...], group: str) -> int:
+    k = A.LABEL_NAMES.index(label) + 1 if isinstance(label, str) and label in A.LABEL_NAMES else label
+    if isinstance(k, str) or int(k) not in allowed:
+        names = ", ".join(A.LABEL_NAMES[i - 1] for i in allowed)
+        raise ConfigError(f"scripted cue: {label!r} is not a {group}-body label ({names})")
+    return int(k)
+
+
+def scripted_plan(subject: Subject, cues, seed: int, trial: int = 0,
+                  chair_height_m: tuple[float, float] = (0.42, 0.48)) -> TrialPlan:
+    """The plan of a scripted session: ``cues`` is a sequence of ``(lower, upper, duration_s)``, each
+    label a name of ``LABEL_NAMES`` or a label id; cue ``i`` starts at the sum of the earlier cues'
+    durations (the first at 0 s). The subject answers each cue that changes something after their
+    reaction delay, as in :func:`plan_trial`: the lower body goes to the cued posture through the
+    grammar's transitory motions (a cued transitory label asks for the posture it leads to:
+    ``"sitting down"`` -> sitting, the transition itself labelled ``sitting down``; leaving a seat
+    inserts ``standing up``), the upper body blends into the cued action; both streams are
+    independent, so any upper-body action can be performed seated. ``cue_kinds`` holds per cue the
+    posture asked for when the lower body changes, else the upper-body label. Seeded by ``seed``,
+    ``subject.index`` and ``trial`` (chair height, reaction delays, transition durations, facing)."""
+    if len(cues) == 0:
+        raise ConfigError("scripted_plan needs at least one cue")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7004, subject.index, int(trial)]))
+    tempo = subject.tempo * rng.normal(1.0, 0.04)
+    chair = float(rng.uniform(*chair_height_m))
+
+    def dur(lo, hi):
+        return float(rng.uniform(lo, hi) / tempo)
+
+    lower = [Segment(A.STANDING, 0.0, 0.0)]
+    upper = [Segment(A.IDLE, 0.0, 0.0)]
+    state, action, t_cue = A.STANDING, A.IDLE, 0.0
+    times, kinds = [], []
+    for lo_label, up_label, duration_s in cues:
+        if not float(duration_s) > 0:
+            raise ConfigError(f"scripted cue {lo_label!r}/{up_label!r}: duration must be > 0 s, got {duration_s}")
+        k_lo = _label_id(lo_label, A.LOWER_LABELS, "lower")
+        k_lo = _CUED_POSTURE.get(k_lo, k_lo)
+        k_up = _label_id(up_label, A.UPPER_LABELS, "upper")
+        if k_up == A.BACKGROUND:
+            raise ConfigError("scripted cue: 'background' needs a variant; script a concrete upper-body action")
+        times.append(t_cue)
+        kinds.append(k_lo if k_lo != state else k_up)
+        if k_lo != state or k_up != action:
+            onset = float(t_cue + np.clip(rng.normal(subject.reaction_s, 0.12), 0.15, 0.95))
+            if k_up != action:
+                upper.append(Segment(k_up, onset, dur(0.5, 1.0)))
+                action = k_up
+            state = _go_to(lower, state, k_lo, onset, dur)
+        t_cue += float(duration_s)
+    facing = float(np.deg2rad(rng.uniform(-25.0, 25.0)))
+    return TrialPlan(subject, int(trial), np.asarray(times, np.float64), np.asarray(kinds, np.int64), tuple(lower),
+                     tuple(upper), chair, facing)
 
 
 def label_stream(segments: tuple[Segment, ...], time_s: np.ndarray) -> np.ndarray:
