@@ -78,6 +78,10 @@ def _enable_compilation_cache() -> None:
 
     os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(cache_dir() / "jax"))
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
+    # a size bound (4 GiB, least recently used evicted) also turns on JAX's file lock around cache
+    # reads and writes: two `humar` processes (`humar live` and `humar run`) may share the cache, and
+    # an unlocked reader can load a half-written entry and crash (seen: a segmentation fault)
+    os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(4 << 30))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,6 +35,10 @@ _CACHE.mkdir(parents=True, exist_ok=True)
 jax.config.update("jax_compilation_cache_dir", str(_CACHE))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
 jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+# a size bound turns on JAX's file lock around cache reads and writes: without it two processes
+# sharing the cache (two test runs, a test and a `humar` command) can read a half-written entry,
+# which crashed a run here with a segmentation fault inside the cache read
+jax.config.update("jax_compilation_cache_max_size", 4 << 30)
 
 
 STRICT = os.environ.get("HUMAR_STRICT_DATA", "").lower() in ("1", "true", "yes")
