@@ -19,7 +19,7 @@ PKG = Path(humar_jax.__file__).parent
 #: and those below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("humar_jax", "conventions", "errors", "paths", "precision", "validate", "interrupts", "safe_io", "chunks",
-     "wheels"),
+     "wheels", "devices"),
     ("camera",),
     ("triangulation",),
     ("skeletons",),

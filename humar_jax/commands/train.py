@@ -38,6 +38,20 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--noise", type=float, default=0.0, metavar="SD",
                         help="augmentation: Gaussian noise of SD training standard deviations on the inputs (default 0)")
     parser.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and dropout")
+    parser.add_argument("--devices", default="1", metavar="all|N",
+                        help="data-parallel training: each batch split over N devices (or all of jax.devices()), "
+                             "parameters replicated; --batch must be a multiple of N (default 1: one device). The "
+                             "same loss curve as one device to float rounding (docs/devices.md)")
+    parser.add_argument("--distributed", action="store_true",
+                        help="multi-host: call jax.distributed.initialize first (then --devices all spans every "
+                             "host); start the same command on every host")
+    parser.add_argument("--coordinator", metavar="HOST:PORT", default=None,
+                        help="with --distributed: process 0's address (default $JAX_COORDINATOR_ADDRESS; none of the "
+                             "three set: JAX detects SLURM / Open MPI / Kubernetes)")
+    parser.add_argument("--num-processes", type=int, default=None, metavar="N",
+                        help="with --distributed: number of processes (default $JAX_NUM_PROCESSES)")
+    parser.add_argument("--process-id", type=int, default=None, metavar="I",
+                        help="with --distributed: this process's id, 0..N-1 (default $JAX_PROCESS_ID)")
     parser.add_argument("--resume", action="store_true", help="continue the training saved in --out")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.set_defaults(func=run)
@@ -53,6 +67,16 @@ def run(args: argparse.Namespace) -> int:
 
     check_count("--window", args.window, 1, 10_000)
     check_count("--seed", args.seed, 0, 2**31 - 1)
+    from humar_jax import devices as DV
+
+    if not args.distributed and (args.coordinator or args.num_processes is not None or args.process_id is not None):
+        raise ConfigError("--coordinator, --num-processes and --process-id go with --distributed")
+    if args.distributed:  # before anything asks JAX for its devices
+        DV.initialize_distributed(args.coordinator, args.num_processes, args.process_id)
+    n_dev = DV.device_count(args.devices)
+    if args.batch % n_dev:
+        raise ConfigError(f"--batch {args.batch} does not split over {n_dev} devices (--devices {args.devices}): use "
+                          f"a multiple of {n_dev}")
     from humar_jax.recognition.train import TrainConfig
 
     tcfg = TrainConfig(epochs=args.epochs, batch_size=args.batch, learning_rate=float(args.lr), seed=args.seed,
@@ -69,8 +93,9 @@ def run(args: argparse.Namespace) -> int:
     check_outputs({"--data": args.data}, {"--out": args.out}, input_folders={"--data": args.data})
     from humar_jax.pipeline.recognize import train_checkpoint
 
-    summary = train_checkpoint(args.data, args.out, variant=args.model, input_kind=args.input, split=split,
-                               window=args.window, config=tcfg, resume=args.resume, progress=not args.no_progress)
+    with DV.default_devices(n_dev):  # train_group's devices (not a TrainConfig field: checkpoints resume on any)
+        summary = train_checkpoint(args.data, args.out, variant=args.model, input_kind=args.input, split=split,
+                                   window=args.window, config=tcfg, resume=args.resume, progress=not args.no_progress)
     interrupts.done()
     for name, s in summary["groups"].items():
         print(f"group {name}: {s['classes']} classes, {s['params']} parameters, best epoch {s['best_epoch'] + 1} of "

@@ -26,6 +26,9 @@ step over the calibration search range, calibrates exactly as the stage-by-stage
 (:func:`humar_jax.pipeline.derived.derive_trial` with ``fill_max_gap_s=0``) does, then scans the
 whole recording from frame 0 with the calibrated body, so its output equals the stage path's
 (``tests/test_fused.py``: 1e-5). :func:`run_streams` does that for ``S`` streams at once.
+``step_streams``, ``scan_frames(batched=True)`` and ``run_streams`` take ``devices``: the stream
+axis split over a ``"data"`` mesh (:mod:`humar_jax.devices`, padded to a multiple of the device
+count, the padding dropped; ``tests/test_sharding.py``); the single-stream step is unchanged.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from humar_jax import consistency as CONS
 from humar_jax.augmenter import stream as AUG
 from humar_jax.body.model import MARKER_NAMES
 from humar_jax.chunks import scan_chunks
-from humar_jax.errors import CalibrationError, InputFileError
+from humar_jax.errors import CalibrationError, ConfigError, InputFileError
 from humar_jax.ik import solve as IK
 from humar_jax.pipeline.state import FLAG_BITS, FrameOutput, FusedConfig, FusedParams, PipelineState, unflatten_params
 from humar_jax.precision import full_f32
@@ -150,10 +153,31 @@ step.__doc__ = "Jitted :func:`step_kernel`: ``(params, state, uv_px, conf, dt_s,
 
 
 @functools.partial(jax.jit, static_argnames="config")
-def step_streams(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, config: FusedConfig):
-    """The step vmapped over ``S`` streams: state leaves ``(S, ...)``, ``uv_px (S, V, 26, 2)``,
-    ``conf (S, V, 26)``, ``dt_s ()`` (one clock) -> ``(state, FrameOutput)`` with leaves ``(S, ...)``."""
+def _step_streams(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, config: FusedConfig):
     return jax.vmap(lambda s, u, c: step_kernel(params, s, u, c, dt_s, config))(state, uv_px, conf)
+
+
+def step_streams(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, config: FusedConfig, devices=None):
+    """The step vmapped over ``S`` streams: state leaves ``(S, ...)``, ``uv_px (S, V, 26, 2)``,
+    ``conf (S, V, 26)``, ``dt_s ()`` (one clock) -> ``(state, FrameOutput)`` with leaves ``(S, ...)``.
+
+    ``devices`` (:mod:`humar_jax.devices`: ``N``, ``"all"``, a Mesh; ``None``: one device): the
+    stream axis split over a ``"data"`` mesh, the parameters replicated. ``S`` not a multiple of
+    ``N`` is padded with copies of the last stream and the padding dropped from both outputs (a
+    copy each call: keep ``S`` a multiple of ``N`` and the returned state stays on the mesh)."""
+    from humar_jax import devices as DV
+
+    mesh = DV.as_mesh(devices)
+    if mesh is None:
+        return _step_streams(params, state, uv_px, conf, dt_s, config=config)
+    (state, uv, cf), S = DV.pad_to_multiple((state, jnp.asarray(uv_px, jnp.float32), jnp.asarray(conf, jnp.float32)),
+                                            mesh.devices.size)
+    state, uv, cf = DV.shard_leading((state, uv, cf), mesh)
+    params, dt = DV.replicate((params, jnp.asarray(dt_s, jnp.float32)), mesh)
+    new, out = _step_streams(params, state, uv, cf, dt, config=config)
+    if uv.shape[0] != S:
+        new, out = jax.tree.map(lambda a: a[:S], (new, out))
+    return new, out
 
 
 @functools.partial(jax.jit, static_argnames=("config", "batched"))
@@ -224,19 +248,41 @@ def _dt(time_s: np.ndarray) -> np.ndarray:
     return dt
 
 
-def scan_frames(params, state, uv, conf, dt, config, batched=False, on_chunk=None):
+def scan_frames(params, state, uv, conf, dt, config, batched=False, on_chunk=None, devices=None):
     """The step over frames (time axis 0; with ``batched``, streams on axis 1), a jitted scan in
     chunks of one fixed length (one compile for any length: the fused step compiles slowly) ->
     ``(state, FrameOutput)``. The returned state has also seen the last chunk's padding (NaN
-    frames): continue a stream with :func:`step`, not from it."""
-    def kernel(s, chunk):
-        return _scan(params, s, *chunk, config=config, batched=batched)
+    frames): continue a stream with :func:`step`, not from it. ``devices`` (``batched`` only):
+    the streams split over a ``"data"`` mesh as in :func:`step_streams` (padded, padding dropped)."""
+    from humar_jax import devices as DV
 
-    return scan_chunks(kernel, state, (uv, conf, dt), SCAN_CHUNK_FRAMES, (np.nan, 0.0, 1.0), on_chunk=on_chunk)
+    mesh = DV.as_mesh(devices)
+    if mesh is None:
+        def kernel(s, chunk):
+            return _scan(params, s, *chunk, config=config, batched=batched)
+
+        return scan_chunks(kernel, state, (uv, conf, dt), SCAN_CHUNK_FRAMES, (np.nan, 0.0, 1.0), on_chunk=on_chunk)
+    if not batched:
+        raise ConfigError("scan_frames: devices split the stream axis; pass batched streams")
+    n = mesh.devices.size
+    (uv, conf), S = DV.pad_to_multiple((np.asarray(uv, np.float32), np.asarray(conf, np.float32)), n, axis=1)
+    state = DV.shard_leading(DV.pad_to_multiple(state, n)[0], mesh)
+    params = DV.replicate(params, mesh)
+    shardings = (DV.batch_sharding(mesh, 1), DV.batch_sharding(mesh, 1), DV.replicated(mesh))
+
+    def kernel(s, chunk):
+        u, c, d = (DV.put(a, sh) for a, sh in zip(chunk, shardings))
+        return _scan(params, s, u, c, d, config=config, batched=True)
+
+    state, out = scan_chunks(kernel, state, (uv, conf, dt), SCAN_CHUNK_FRAMES, (np.nan, 0.0, 1.0), on_chunk=on_chunk)
+    if uv.shape[1] != S:
+        state = jax.tree.map(lambda a: a[:S], state)
+        out = None if out is None else jax.tree.map(lambda a: a[:, :S], out)
+    return state, out
 
 
 def _calibrated_start(params, state0, uv, conf, dt, time_s, config: FusedConfig, search_s: float, batched: bool,
-                      body=None):
+                      body=None, devices=None):
     """Run the search range uncalibrated, calibrate as the stage path does (or take ``body``),
     start the IK on the first frame with enough markers -> the calibrated initial state(s) and
     windows (``None`` with ``body``) or why a stream did not calibrate."""
@@ -244,7 +290,7 @@ def _calibrated_start(params, state0, uv, conf, dt, time_s, config: FusedConfig,
 
     T = len(time_s)
     horizon = min(T, int(np.searchsorted(time_s, time_s[0] + search_s, side="right")) + config.calibration_frames)
-    _, out = scan_frames(params, state0, uv[:horizon], conf[:horizon], dt[:horizon], config, batched)
+    _, out = scan_frames(params, state0, uv[:horizon], conf[:horizon], dt[:horizon], config, batched, devices=devices)
     markers = np.asarray(out.markers_world_m, np.float64)
     gated_ok = ~np.asarray(out.kp_rejected).any(-1)  # frames with no point rejected by the gates
     states, windows = [], []
@@ -293,21 +339,25 @@ def run_sequence(params: FusedParams, state: PipelineState, uv_px, conf, time_s,
 
 
 def run_streams(params: FusedParams, state: PipelineState, uv_px, conf, time_s, config: FusedConfig,
-                search_s: float = 10.0) -> tuple[FrameOutput | None, list]:
+                search_s: float = 10.0, devices=None) -> tuple[FrameOutput | None, list]:
     """:func:`run_sequence` of ``S`` streams on one clock in one vmapped scan: state leaves
     ``(S, ...)`` (:func:`humar_jax.pipeline.state.stack_states`), ``uv_px (S, T, V, 26, 2)``,
     ``conf (S, T, V, 26)`` -> ``(FrameOutput with leaves (T, S', ...), windows)``: ``S'`` the
-    streams that calibrated; ``windows[i]`` is stream ``i``'s window, or why it did not calibrate."""
+    streams that calibrated; ``windows[i]`` is stream ``i``'s window, or why it did not calibrate.
+    ``devices`` (:mod:`humar_jax.devices`): both scans with the streams split over a ``"data"``
+    mesh (padded to a multiple of the device count with copies of the last stream, the padding
+    dropped); the per-stream calibration between them stays on the host."""
     from humar_jax.pipeline.state import stack_states
 
     uv = np.moveaxis(np.asarray(uv_px, np.float32), 1, 0)
     cf = np.moveaxis(np.asarray(conf, np.float32), 1, 0)
     t = np.asarray(time_s, np.float64)
     dt = _dt(t)
-    states, windows = _calibrated_start(params, state, uv, cf, dt, t, config, search_s, batched=True)
+    states, windows = _calibrated_start(params, state, uv, cf, dt, t, config, search_s, batched=True,
+                                        devices=devices)
     keep = [i for i, s in enumerate(states) if s is not None]
     if not keep:
         return None, windows
     _, out = scan_frames(params, stack_states([states[i] for i in keep]), uv[:, keep], cf[:, keep], dt, config,
-                          batched=True)
+                          batched=True, devices=devices)
     return jax.tree.map(np.asarray, out), windows

@@ -7,6 +7,14 @@ moves 150k int32 to the device, not 150k x 20 x 22 floats. Per-step variants are
 valid frame of the window (pads and NaN frames excluded); ``"act"`` at the window's last frame.
 The epoch's batches come from a NumPy permutation seeded by ``seed + epoch`` (a resumed run draws
 the same batches), dropout from ``jax.random.fold_in(key(seed), epoch)``.
+
+Data parallelism (``train_group(devices=N)``, ``humar train --devices``): each step's batch of
+window ends is split over a 1-D ``"data"`` mesh of ``N`` devices (:mod:`humar_jax.devices`), the
+frames, parameters and optimiser state replicated; the same jitted epoch then runs as one SPMD
+program whose gradient mean the compiler all-reduces. The batches, the dropout draws (JAX's
+partitionable threefry) and so the loss curve are those of one device, to float rounding of the
+reductions' order (``tests/test_sharding.py``). The batch must split evenly: a batch size not a
+multiple of ``N`` is refused, not padded (padded windows would change the mean).
 """
 
 from __future__ import annotations
@@ -119,11 +127,13 @@ def make_optimizer(config: TrainConfig, steps_per_epoch: int):
     return optax.adam(schedule)
 
 
-@functools.partial(jax.jit, static_argnames=("model_config", "optimizer", "time_scale", "noise"),
-                   donate_argnums=(0, 1))
-def _epoch(params, opt_state, key, batches, x, y, valid, first, weights, *, model_config, optimizer,
-           time_scale=0.0, noise=0.0):
-    """One epoch: ``batches (S, B)`` window ends -> ``(params, opt_state, mean loss)``."""
+_EPOCH_STATIC = ("model_config", "optimizer", "time_scale", "noise", "batch_sharding")
+
+
+def _epoch_kernel(params, opt_state, key, batches, x, y, valid, first, weights, *, model_config, optimizer,
+                  time_scale=0.0, noise=0.0, batch_sharding=None):
+    """One epoch: ``batches (S, B)`` window ends -> ``(params, opt_state, mean loss)``. With
+    ``batch_sharding`` (a NamedSharding over ``"data"``) each step's ends are constrained to it."""
     import optax
 
     from humar_jax.recognition.losses import loss_fn
@@ -133,6 +143,8 @@ def _epoch(params, opt_state, key, batches, x, y, valid, first, weights, *, mode
 
     def step(carry, ends):
         p, s, i = carry
+        if batch_sharding is not None:
+            ends = jax.lax.with_sharding_constraint(ends, batch_sharding)
         k = jax.random.fold_in(key, i)
         if time_scale > 0 or noise > 0:
             xb, yb, vb = _augmented(x, y, valid, first, ends, jax.random.fold_in(k, 1), model_config.window,
@@ -147,30 +159,67 @@ def _epoch(params, opt_state, key, batches, x, y, valid, first, weights, *, mode
     return params, opt_state, jnp.mean(losses)
 
 
-@functools.partial(jax.jit, static_argnames=("model_config",))
-def _predict_ends(params, ends, x, *, model_config):
+_epoch = jax.jit(_epoch_kernel, static_argnames=_EPOCH_STATIC, donate_argnums=(0, 1))
+
+
+@functools.lru_cache(maxsize=8)
+def _epoch_on(mesh):
+    """:func:`_epoch_kernel` jitted for ``mesh``: every output replicated (parameters, optimiser
+    state and the loss identical on every device, also across hosts)."""
+    from humar_jax.devices import replicated
+
+    return jax.jit(_epoch_kernel, static_argnames=_EPOCH_STATIC, donate_argnums=(0, 1),
+                   out_shardings=replicated(mesh))
+
+
+def _predict_kernel(params, ends, x, *, model_config):
     from humar_jax.recognition.model import predict_last
 
     return predict_last(params, model_config, x[window_index(ends, model_config.window)])
 
 
-def online_probs(params, model_config, frames: Frames, batch: int = 4096, ends: np.ndarray | None = None) -> np.ndarray:
+_predict_ends = jax.jit(_predict_kernel, static_argnames=("model_config",))
+
+
+@functools.lru_cache(maxsize=8)
+def _predict_on(mesh):
+    from humar_jax.devices import replicated
+
+    return jax.jit(_predict_kernel, static_argnames=("model_config",), out_shardings=replicated(mesh))
+
+
+def online_probs(params, model_config, frames: Frames, batch: int = 4096, ends: np.ndarray | None = None,
+                 devices=None) -> np.ndarray:
     """``(W, C)`` class probabilities at every window end (the online label at each real frame),
-    in fixed-size jitted batches (the last one padded): frames after ``t`` never enter."""
+    in fixed-size jitted batches (the last one padded): frames after ``t`` never enter.
+    ``devices`` (:mod:`humar_jax.devices`): the batch split over that many devices (``batch``
+    rounded up to a multiple of their number), frames and parameters replicated."""
+    from humar_jax import devices as DV
+
+    mesh = DV.resolve(devices)
     ends = frames.ends if ends is None else np.asarray(ends, np.int32)
-    x = jnp.asarray(frames.x)
+    if mesh is None:
+        x, predict, put = jnp.asarray(frames.x), _predict_ends, jnp.asarray
+    else:
+        batch = DV.padded_length(batch, mesh.devices.size)
+        x, params = DV.replicate((np.asarray(frames.x), params), mesh)
+        predict, sh = _predict_on(mesh), DV.batch_sharding(mesh)
+
+        def put(e):
+            return DV.put(e, sh)
     out = []
     for a in range(0, len(ends), batch):
         e = ends[a:a + batch]
         n = len(e)
         e = np.concatenate([e, np.full(batch - n, e[-1], np.int32)]) if n < batch else e
-        out.append(np.asarray(_predict_ends(params, jnp.asarray(e), x, model_config=model_config))[:n])
+        out.append(np.asarray(predict(params, put(e), x, model_config=model_config))[:n])
     return np.concatenate(out) if out else np.zeros((0, model_config.num_classes), np.float32)
 
 
-def evaluate_frames(params, model_config, frames: Frames) -> dict:
-    """Online accuracy and mean cross-entropy at the labelled real frames of a split."""
-    probs = online_probs(params, model_config, frames)
+def evaluate_frames(params, model_config, frames: Frames, devices=None) -> dict:
+    """Online accuracy and mean cross-entropy at the labelled real frames of a split (``devices``:
+    :func:`online_probs`)."""
+    probs = online_probs(params, model_config, frames, devices=devices)
     y = frames.y[frames.ends]
     keep = y >= 0
     p_true = probs[keep, y[keep]]
@@ -178,9 +227,23 @@ def evaluate_frames(params, model_config, frames: Frames) -> dict:
                 loss=float(np.mean(-np.log(np.maximum(p_true, 1e-12)))) if keep.any() else float("nan"))
 
 
+def _check_mesh(devices, B: int, batch_size: int, windows: int):
+    """The data mesh of ``devices`` (``None``: one device), or a ConfigError when the batch does not
+    split over it."""
+    from humar_jax import devices as DV
+
+    mesh = DV.resolve(devices)
+    if mesh is not None and B % mesh.devices.size:
+        why = (f"the batch size {batch_size}" if B == batch_size else
+               f"the batch ({windows} training windows, fewer than the batch size {batch_size})")
+        raise ConfigError(f"{why} does not split over {mesh.devices.size} devices: use a multiple of "
+                          f"{mesh.devices.size} (--batch) or another device count (--devices)")
+    return mesh
+
+
 def train_group(train: Frames, val: Frames | None, model_config, config: TrainConfig = TrainConfig(),
                 resume: dict | None = None, progress: bool = True, desc: str = "train",
-                on_epoch=None) -> tuple[dict, dict, dict]:
+                on_epoch=None, devices=None) -> tuple[dict, dict, dict]:
     """Train one group's model on normalised ``train`` frames, early-stopped on ``val``.
 
     Args:
@@ -188,6 +251,11 @@ def train_group(train: Frames, val: Frames | None, model_config, config: TrainCo
             frames'; ``num_inputs`` / ``num_classes`` theirs).
         resume: a ``train_state`` returned by an earlier call (continues from its epoch).
         on_epoch: called as ``on_epoch(params, state, history)`` after every epoch (checkpoints).
+        devices: data parallelism over a ``"data"`` mesh (:mod:`humar_jax.devices`: ``N``, ``"all"``
+            or a Mesh; ``None``: the :func:`humar_jax.devices.default_devices` in force, else one
+            device, the single-device program unchanged). The batch size must be a multiple of
+            the device count. Validation runs over the same devices. Not part of ``config``: the
+            result does not depend on it beyond float rounding, and a checkpoint resumes on any.
     Returns:
         ``(best params, history, train_state)``: history lists per-epoch ``loss``, ``val_acc``,
         ``val_loss`` and ``seconds``, and ``best_epoch``; train_state holds what resuming needs.
@@ -205,11 +273,20 @@ def train_group(train: Frames, val: Frames | None, model_config, config: TrainCo
     steps = len(ends) // B
     if steps == 0:
         raise ConfigError("no labelled training window")
+    mesh = _check_mesh(devices, B, config.batch_size, len(ends))
     optimizer = make_optimizer(config, steps)
     x, y, valid = jnp.asarray(train.x), jnp.asarray(train.y), jnp.asarray(train.valid)
     first = jnp.asarray(trial_starts(train))
     weights = jnp.asarray(class_weights_of(train, model_config.num_classes) if config.class_weights
                           else np.ones(model_config.num_classes, np.float32))
+    epoch_fn, put_batches, shard_kw = _epoch, jnp.asarray, {}
+    if mesh is not None:  # batches split over "data", the rest replicated; one device: as before
+        from humar_jax import devices as DV
+
+        x, y, valid, first, weights = DV.replicate(
+            tuple(np.asarray(a) for a in (x, y, valid, first, weights)), mesh)
+        epoch_fn, shard_kw = _epoch_on(mesh), dict(batch_sharding=DV.batch_sharding(mesh))
+        put_batches = functools.partial(DV.put, sharding=DV.batch_sharding(mesh, axis=1))
     key = jax.random.key(config.seed)
     if resume is None:
         params = init_params(model_config, jax.random.fold_in(key, 10**6))
@@ -224,6 +301,8 @@ def train_group(train: Frames, val: Frames | None, model_config, config: TrainCo
         opt_state = serialization.from_state_dict(optimizer.init(params), resume["opt_state"])
         history, start = resume["history"], int(resume["epoch"])
         best = jax.tree.map(jnp.asarray, resume["best_params"])
+    if mesh is not None:
+        params, opt_state, best = DV.replicate(jax.tree.map(np.asarray, (params, opt_state, best)), mesh)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -233,12 +312,12 @@ def train_group(train: Frames, val: Frames | None, model_config, config: TrainCo
         interrupts.checkpoint()
         t0 = time.perf_counter()
         perm = np.random.default_rng(config.seed + epoch).permutation(ends)[: steps * B].reshape(steps, B)
-        params, opt_state, loss = _epoch(params, opt_state, jax.random.fold_in(key, epoch), jnp.asarray(perm),
-                                         x, y, valid, first, weights, model_config=model_config, optimizer=optimizer,
-                                         time_scale=float(config.time_scale), noise=float(config.noise))
+        params, opt_state, loss = epoch_fn(params, opt_state, jax.random.fold_in(key, epoch), put_batches(perm),
+                                           x, y, valid, first, weights, model_config=model_config, optimizer=optimizer,
+                                           time_scale=float(config.time_scale), noise=float(config.noise), **shard_kw)
         history["loss"].append(float(loss))
         if val is not None:
-            ev = evaluate_frames(params, model_config, val)
+            ev = evaluate_frames(params, model_config, val, devices=1 if mesh is None else mesh)
             history["val_acc"].append(ev["acc"])
             history["val_loss"].append(ev["loss"])
             improved = ev["acc"] > history["best_val_acc"]

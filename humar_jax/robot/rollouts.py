@@ -144,13 +144,23 @@ def _step_commands(c: np.ndarray, spf: int) -> np.ndarray:
 
 def rollout(commands_per_frame, backend: str = "c", model: mujoco.MjModel | None = None,
             scene_cfg: scene.SceneConfig | None = None, control_cfg: control.ControlConfig | None = None,
-            config: RolloutConfig | None = None, steps: int | None = None, setup: Setup | None = None) -> RolloutResult:
+            config: RolloutConfig | None = None, steps: int | None = None, setup: Setup | None = None,
+            devices=None) -> RolloutResult:
     """Simulate ``W`` worlds driven by ``commands_per_frame (W, F)`` (int Command codes at
     ``config.frame_rate_hz``) for ``steps`` physics steps (default: all ``F`` frames; a multiple of
     ``record_every_steps``). All worlds start at rest, hovering above ``config.p_start_board_m``.
-    ``setup`` (from :func:`prepare`) replaces ``model``, ``scene_cfg``, ``control_cfg`` and ``config``."""
+    ``setup`` (from :func:`prepare`) replaces ``model``, ``scene_cfg``, ``control_cfg`` and ``config``.
+    ``devices`` (``"mjx"`` only; :mod:`humar_jax.devices`: ``N``, ``"all"``, a Mesh; ``None``: one
+    device): the worlds split over a ``"data"`` mesh, the model and start state replicated; ``W``
+    is padded to a multiple of ``N`` with copies of the last world, whose results are dropped."""
+    from humar_jax import devices as DV
+
     if backend not in BACKENDS:
         raise ConfigError(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
+    mesh = DV.as_mesh(devices)
+    if mesh is not None and backend != "mjx":
+        raise ConfigError("devices: only the mjx backend runs on several devices (the C backend steps MjData on "
+                          "the host)")
     s = prepare(model, scene_cfg, control_cfg, config) if setup is None else setup
     rcfg = s.config
     c = _step_commands(_check_commands(commands_per_frame), s.steps_per_frame)
@@ -159,8 +169,10 @@ def rollout(commands_per_frame, backend: str = "c", model: mujoco.MjModel | None
     if not 0 < T <= c.shape[1] or T % rec:
         raise ConfigError(f"steps must be in 1..{c.shape[1]} (the commands' length) and a multiple of "
                           f"record_every_steps = {rec}, got {T}")
-    run = _rollout_mjx if backend == "mjx" else _rollout_c
-    p_world, mode, wiped, qpos, qvel = run(s, c[:, :T], rec, rcfg)
+    if backend == "mjx":
+        p_world, mode, wiped, qpos, qvel = _rollout_mjx(s, c[:, :T], rec, rcfg, mesh)
+    else:
+        p_world, mode, wiped, qpos, qvel = _rollout_c(s, c[:, :T], rec, rcfg)
     p_board = scene.board_from_world(p_world, s.scene_cfg)
     dt = float(s.model.opt.timestep)
     return RolloutResult(t_s=np.arange(0, T, rec) * dt, p_board_tip_m=p_board,
@@ -276,17 +288,24 @@ def _mjx_worlds(mx, dx0, consts, state0, c, rec: int, sid: int, bid: int, tid: i
     return jax.vmap(world)(c)
 
 
-def _rollout_mjx(s: Setup, c: np.ndarray, rec: int, rcfg: RolloutConfig):
+def _rollout_mjx(s: Setup, c: np.ndarray, rec: int, rcfg: RolloutConfig, mesh=None):
     from mujoco import mjx
+
+    from humar_jax import devices as DV
 
     m = s.model
     if m.opt.integrator != mujoco.mjtIntegrator.mjINT_IMPLICITFAST:
         raise ConfigError("the MJX backend steps implicitfast models (scene.load_model's)")
     sid = s.ids["mount_site"]
-    out = _mjx_worlds(mjx.put_model(m), mjx.put_data(m, s.data0), _jconsts(s.consts),
-                      jax.tree.map(jnp.asarray, s.state0), jnp.asarray(c), rec=rec, sid=sid,
-                      bid=int(m.site_bodyid[sid]), tid=s.ids["tip_site"], n=m.nu)
-    return tuple(np.asarray(x) for x in out)
+    shared = (mjx.put_model(m), mjx.put_data(m, s.data0), _jconsts(s.consts), jax.tree.map(jnp.asarray, s.state0))
+    W = c.shape[0]
+    if mesh is None:
+        cmds_ = jnp.asarray(c)
+    else:  # worlds over the mesh, everything else whole on every device
+        c, W = DV.pad_to_multiple(c, mesh.devices.size)
+        shared, cmds_ = DV.replicate(shared, mesh), DV.shard_leading(c, mesh)
+    out = _mjx_worlds(*shared, cmds_, rec=rec, sid=sid, bid=int(m.site_bodyid[sid]), tid=s.ids["tip_site"], n=m.nu)
+    return tuple(np.asarray(x)[:W] for x in out)
 
 
 def square_metrics(result: RolloutResult, commands_per_frame, side_m: float, frame_rate_hz: float = 10.0) -> dict:
