@@ -76,7 +76,11 @@ def _enable_compilation_cache() -> None:
     """
     from humar_jax.paths import cache_dir
 
-    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(cache_dir() / "jax"))
+    # one cache per XLA_FLAGS: an entry compiled under other flags (another host device count) is
+    # not told apart by JAX's cache key, and loading it aborted a process here
+    flags = os.environ.get("XLA_FLAGS", "").strip()
+    sub = "jax" if not flags else "jax-" + __import__("hashlib").sha1(flags.encode()).hexdigest()[:10]
+    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(cache_dir() / sub))
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
     # a size bound (4 GiB, least recently used evicted) also turns on JAX's file lock around cache
     # reads and writes: two `humar` processes (`humar live` and `humar run`) may share the cache, and

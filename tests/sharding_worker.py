@@ -34,7 +34,10 @@ def _shards(a) -> dict:
 
 
 def _cache():
-    cache = Path(os.environ.get("HUMAR_JAX_CACHE", Path.home() / ".cache" / "humar-jax" / "jax-tests"))  # conftest's
+    # a cache of its own: entries compiled with 8 host devices, loaded by the one-device suite (the
+    # cache key does not tell them apart), aborted it inside the cache read (seen twice in .ci/run)
+    base = Path(os.environ.get("HUMAR_JAX_CACHE", Path.home() / ".cache" / "humar-jax" / "jax-tests"))
+    cache = base.with_name(base.name + f"-{N_DEVICES}-devices")
     cache.mkdir(parents=True, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", str(cache))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
