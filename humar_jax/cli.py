@@ -12,6 +12,7 @@ and exit with status 2.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib
 import os
 import signal
@@ -79,7 +80,7 @@ def _enable_compilation_cache() -> None:
     # one cache per XLA_FLAGS: an entry compiled under other flags (another host device count) is
     # not told apart by JAX's cache key, and loading it aborted a process here
     flags = os.environ.get("XLA_FLAGS", "").strip()
-    sub = "jax" if not flags else "jax-" + __import__("hashlib").sha1(flags.encode()).hexdigest()[:10]
+    sub = "jax" if not flags else "jax-" + hashlib.sha1(flags.encode()).hexdigest()[:10]
     os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(cache_dir() / sub))
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
     # a size bound (4 GiB, least recently used evicted) also turns on JAX's file lock around cache
