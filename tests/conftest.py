@@ -1,7 +1,6 @@
 """Shared test set-up: JAX persistent compilation cache, CPU flags, and the real-data fixture.
 
-* The persistent compilation cache (``$HUMAR_JAX_CACHE`` or ``~/.cache/humar-jax/jax-tests``)
-  makes a second run of the suite skip most XLA compiles.
+* The persistent compilation cache is opt-in (``$HUMAR_JAX_CACHE=DIR``): see the note below.
 * ``XLA_FLAGS=--xla_cpu_use_fusion_emitters=false`` keeps MJX on CPU usable (jax 0.7.1-0.10); the
   XLA of jaxlib 0.11 no longer knows the flag and aborts the process on it (seen on the GPU
   machine), so it is set only for older jaxlibs.
@@ -30,15 +29,20 @@ import pytest  # noqa: E402
 
 from humar_jax.paths import shared_data_dir  # noqa: E402
 
-_CACHE = Path(os.environ.get("HUMAR_JAX_CACHE", Path.home() / ".cache" / "humar-jax" / "jax-tests"))
-_CACHE.mkdir(parents=True, exist_ok=True)
-jax.config.update("jax_compilation_cache_dir", str(_CACHE))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
-jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-# a size bound turns on JAX's file lock around cache reads and writes: without it two processes
-# sharing the cache (two test runs, a test and a `humar` command) can read a half-written entry,
-# which crashed a run here with a segmentation fault inside the cache read
-jax.config.update("jax_compilation_cache_max_size", 4 << 30)
+# The persistent compilation cache is opt-in for the test process ($HUMAR_JAX_CACHE=DIR): with it on,
+# a full run (~770 tests, hundreds of executables in one process) segfaulted inside JAX's cache
+# serialisation (writing, and on a warm cache reading, one of test_synth_genbody's small FK
+# programs) three times in .ci/run here, while every file alone and either half of the suite passed.
+# `humar` commands started by the tests keep their own cache (humar_jax.cli).
+_CACHE_ENV = os.environ.get("HUMAR_JAX_CACHE", "")
+if _CACHE_ENV:
+    _CACHE = Path(_CACHE_ENV)
+    _CACHE.mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(_CACHE))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    # a size bound turns on JAX's file lock around cache reads and writes (two processes sharing it)
+    jax.config.update("jax_compilation_cache_max_size", 4 << 30)
 
 
 STRICT = os.environ.get("HUMAR_STRICT_DATA", "").lower() in ("1", "true", "yes")

@@ -34,10 +34,12 @@ def _shards(a) -> dict:
 
 
 def _cache():
-    # a cache of its own: entries compiled with 8 host devices, loaded by the one-device suite (the
-    # cache key does not tell them apart), aborted it inside the cache read (seen twice in .ci/run)
-    base = Path(os.environ.get("HUMAR_JAX_CACHE", Path.home() / ".cache" / "humar-jax" / "jax-tests"))
-    cache = base.with_name(base.name + f"-{N_DEVICES}-devices")
+    """The suite's opt-in persistent cache (tests/conftest.py), in a folder of its own: entries
+    compiled with 8 host devices are not told apart from one-device ones by JAX's cache key."""
+    base = os.environ.get("HUMAR_JAX_CACHE", "")
+    if not base:
+        return
+    cache = Path(base).with_name(Path(base).name + f"-{N_DEVICES}-devices")
     cache.mkdir(parents=True, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", str(cache))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
