@@ -182,3 +182,16 @@ def fused_setup(tmp_path_factory, aug):
     rec = checkpoint.load("default")
     return dict(ds=ds, rec=rec, cfg=ST.make_config(rec, ds.rate_hz), par=ST.make_params(rec, ds.rig(), aug),
                 subj=ds.subject(1), trial=ds.trial(1, 1), aug=aug)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _release_compiled_programs():
+    """After each test module, drop JAX's compiled programs (they are recompiled where a later
+    module needs them). Without it a full run keeps every executable of ~770 tests mapped in one
+    process and aborted inside XLA's compiler (or the cache's serialisation) at ~83 % of the suite
+    in .ci/run here, while each half of the suite passed alone."""
+    yield
+    import gc
+
+    jax.clear_caches()
+    gc.collect()
