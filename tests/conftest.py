@@ -30,7 +30,7 @@ import pytest  # noqa: E402
 from humar_jax.paths import shared_data_dir  # noqa: E402
 
 # The persistent compilation cache is opt-in for the test process ($HUMAR_JAX_CACHE=DIR): with it on,
-# a full run (~770 tests, hundreds of executables in one process) segfaulted inside JAX's cache
+# a full run (758 tests, hundreds of executables in one process) segfaulted inside JAX's cache
 # serialisation (writing, and on a warm cache reading, one of test_synth_genbody's small FK
 # programs) three times in .ci/run here, while every file alone and either half of the suite passed.
 # `humar` commands started by the tests keep their own cache (humar_jax.cli).
@@ -187,7 +187,7 @@ def fused_setup(tmp_path_factory, aug):
 @pytest.fixture(scope="module", autouse=True)
 def _release_compiled_programs():
     """After each test module, drop JAX's compiled programs (they are recompiled where a later
-    module needs them). Without it a full run keeps every executable of ~770 tests mapped in one
+    module needs them). Without it a full run keeps every executable of 758 tests mapped in one
     process and aborted inside XLA's compiler (or the cache's serialisation) at ~83 % of the suite
     in .ci/run here, while each half of the suite passed alone."""
     yield
