@@ -62,6 +62,12 @@ class Mailbox:
             self._frame, self._taken = frame, False
             self._cv.notify_all()
 
+    def finish(self) -> None:
+        """The source has ended (or failed): wake the consumer so it stops waiting for it."""
+        with self._cv:
+            self.finished = True
+            self._cv.notify_all()
+
     def take(self) -> Posted | None:
         """The newest frame if not taken yet (else None)."""
         if self._taken:
@@ -125,9 +131,7 @@ class Producer(threading.Thread):
         except BaseException as exc:  # noqa: BLE001 - reported by the consumer, never lost in a thread
             self.error = exc
         finally:
-            with self.mailbox._cv:
-                self.mailbox.finished = True
-                self.mailbox._cv.notify_all()
+            self.mailbox.finish()
 
 
 @dataclass
