@@ -15,7 +15,10 @@ whole video -> labels loop, on this machine (CPU or GPU), with the paper's break
 4. **Start-up**: a fresh process to its first fused frame and first calibrated frame, with an empty
    persistent compilation cache (cold) and with the cache that run filled (warm).
 5. **Video -> labels** (real data): the Pose2Sim demo's cam01 + cam02 videos, BlazePose on both
-   views then the fused step, frame by frame: frames per second and the split.
+   views then the fused step, frame by frame (each frame's labels out before the next set is
+   taken): frames per second and the split, sequential (one thread) and pipelined (decoding ahead
+   in a reader thread, the two views' BlazePose concurrently: what ``humar run`` / ``humar live``
+   do), each twice, interleaved.
 
 Writes JSON (machine, load, every row) and prints a table. Needs the augmenter weights and, for 5,
 the BlazePose models (``humar pose install``) and ``../shared/data``.
@@ -245,8 +248,12 @@ def startup(cache_dir: Path) -> list[dict]:
     return rows
 
 
-def video_to_labels(frames: int) -> dict:
-    """cam01 + cam02 of the Pose2Sim demo: BlazePose on both views, then the fused step."""
+def video_to_labels(frames: int, pipelined: bool) -> dict:
+    """cam01 + cam02 of the Pose2Sim demo: BlazePose on both views, then the fused step, frame by frame
+    (outputs complete before the next frame set). ``pipelined``: the videos decoded ahead by a reader
+    thread (:func:`humar_jax.pose.video.prefetch`) and the two views' BlazePose run concurrently
+    (``PoseEstimator(parallel=True)``, what ``humar run`` and ``humar live`` use); else everything in
+    one thread, one step after the other."""
     import jax
 
     from humar_jax.augmenter.net import load_augmenter
@@ -255,7 +262,7 @@ def video_to_labels(frames: int) -> dict:
     from humar_jax.pipeline import fused as FU
     from humar_jax.pipeline import state as ST
     from humar_jax.pose.estimate import PoseEstimator
-    from humar_jax.pose.video import VideoSet
+    from humar_jax.pose.video import VideoSet, prefetch
     from humar_jax.recognition import checkpoint
 
     demo = shared_data_dir() / "pose2sim_demo"
@@ -267,11 +274,12 @@ def video_to_labels(frames: int) -> dict:
     cfg = ST.make_config(rec, 60.0, calibration_s=0.5)
     par = ST.make_params(rec, rig, load_augmenter())
     st = ST.init_state(par, cfg, 1.72, 70.0)
-    est = PoseEstimator("blazepose", 2)
+    est = PoseEstimator("blazepose", 2, parallel=pipelined)
     dt = np.float32(1 / 60)
     t_read, t_pose, t_step, t_all = [], [], [], []
     calib_s = None
-    it = videos.frames(frames)
+    it = prefetch(videos.frames(frames)) if pipelined else videos.frames(frames)
+    t_first = None
     while True:
         a = time.perf_counter()
         try:
@@ -288,13 +296,20 @@ def video_to_labels(frames: int) -> dict:
         if i == cfg.calibration_frames - 1:
             st, why = FU.calibrate(par, st, cfg)
             calib_s = time.perf_counter() - d
-        elif i > 2:  # after the first frames' compilation
+        elif i > cfg.calibration_frames + 2:  # after the first frames' compilation and the calibration
+            t_first = a if t_first is None else t_first
             t_read.append(b - a), t_pose.append(c - b), t_step.append(d - c), t_all.append(d - a)
+    wall = time.perf_counter() - t_first
     videos.close()
+    est.close()
     med = lambda x: float(np.median(x) * 1e3)  # noqa: E731
-    return dict(views=2, frames_timed=len(t_all), read_ms=med(t_read), pose_ms_two_views=med(t_pose),
-                fused_step_ms=med(t_step), frame_ms=med(t_all), fps=float(1.0 / np.median(t_all)),
-                calibration_s=calib_s, note="sequential in one thread: decode, BlazePose x2, fused step")
+    note = ("pipelined: decode ahead in a reader thread, the two views' BlazePose in two threads, then the fused "
+            "step; read_ms = waiting for the reader" if pipelined else
+            "sequential in one thread: decode, BlazePose x2, fused step")
+    return dict(views=2, pipelined=pipelined, frames_timed=len(t_all), read_ms=med(t_read),
+                pose_ms_two_views=med(t_pose), fused_step_ms=med(t_step), frame_ms=med(t_all),
+                fps=float(1.0 / np.median(t_all)), fps_mean=float(len(t_all) / wall),
+                calibration_s=calib_s, note=note)
 
 
 def main() -> None:
@@ -303,6 +318,7 @@ def main() -> None:
     ap.add_argument("--streams", type=int, nargs="+", default=[64, 4096])
     ap.add_argument("--no-video", action="store_true", help="skip the real-video loop (5)")
     ap.add_argument("--no-startup", action="store_true", help="skip the start-up runs (4)")
+    ap.add_argument("--video-frames", type=int, default=100, help="frame sets per real-video run (5)")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench_pipeline.json"))
     args = ap.parse_args()
     reps, secs, paced = (20, 0.3, 30) if args.quick else (300, 3.0, 200)
@@ -310,13 +326,30 @@ def main() -> None:
     par, st, cfg, trial, t0 = setup()
     res = dict(benchmark="fused post-pose step", machine=machine_info("bench_pipeline"), load_before=load_before,
                paper_ms=PAPER_MS)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def save():  # after every section, so that a run stopped part-way keeps what it measured
+        tmp = out.with_name(out.name + ".part")
+        tmp.write_text(json.dumps(res, indent=1) + "\n")
+        tmp.replace(out)
+
     res["latency"] = stage_latency(par, st, cfg, trial, t0, reps, secs, paced)
+    save()
     res["idle_gaps"] = gap_sweep(par, st, cfg, trial, t0, paced // 2)
-    res["throughput"] = throughput(par, st, cfg, trial, t0, args.streams, secs)
+    save()
+    res["throughput"] = []
+    for S in args.streams:
+        res["throughput"] += throughput(par, st, cfg, trial, t0, [S], secs)
+        r = res["throughput"][-1]
+        print(f"{S:6d} streams: {r['stream_frames_per_s']:,.0f} stream-frames/s", flush=True)
+        save()
     if not args.no_startup:
         res["startup"] = startup(Path("/tmp") / f"humar-bench-cache-{os.getpid()}")
+        save()
     if not args.no_video:
-        res["video_to_labels"] = video_to_labels(100)
+        res["video_to_labels"] = [video_to_labels(args.video_frames, p) for p in (False, True, False, True)]
+        save()
     res["load_after"] = load_info()
     print(f"{'stage':40s} {'regime':>38s} {'p50 ms':>8s} {'p95 ms':>8s}")
     for r in res["latency"] + res["idle_gaps"]:
@@ -327,16 +360,14 @@ def main() -> None:
     for r in res.get("startup", []):
         print(f"start-up, {r['start']}: first frame {r['first_frame_s']:.1f} s, first calibrated frame "
               f"{r['first_calibrated_frame_s']:.1f} s")
-    if "video_to_labels" in res:
-        v = res["video_to_labels"]
-        print(f"video -> labels, 2 views: {v['fps']:.1f} frames/s ({v['frame_ms']:.1f} ms: read {v['read_ms']:.1f}, "
+    for v in res.get("video_to_labels", []):
+        print(f"video -> labels, 2 views, {'pipelined ' if v['pipelined'] else 'sequential'}: {v['fps']:.1f} frames/s "
+              f"(median frame; mean {v['fps_mean']:.1f}) ({v['frame_ms']:.1f} ms: read {v['read_ms']:.1f}, "
               f"BlazePose x2 {v['pose_ms_two_views']:.1f}, fused step {v['fused_step_ms']:.2f})")
     print("paper (RTX 2070 + i7-9750H): " + ", ".join(f"{k} {v} ms" for k, v in PAPER_MS.items()))
     print(f"load average before {load_before['loadavg_1m']:.2f}, after {res['load_after']['loadavg_1m']:.2f}; "
           f"{res['machine']['cpu']}, {res['machine']['device']}")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=1) + "\n")
+    save()
     print(f"wrote {out}")
 
 

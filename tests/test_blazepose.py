@@ -86,3 +86,67 @@ def test_tracker_on_real_video_against_openpose(blazepose_models, shared_data):
         # measured: median 2.3 / 2.8 %, p90 4.1 / 5.6 % of the body's height (OpenPose's joints differ too)
         assert np.nanmedian(rel) < 0.05 and np.nanpercentile(rel, 90) < 0.10, (cam, np.nanmedian(rel))
     assert BP.BlazePose(blazepose_models)(np.zeros((480, 640, 3), np.uint8))[0] is None  # nobody
+
+
+def test_views_in_parallel_and_decoding_ahead_change_nothing(blazepose_models, shared_data):
+    """Two views' BlazePose in worker threads, frames decoded ahead by a reader thread: the same
+    keypoints as one thread doing one view after the other on the same real frame sets."""
+    from humar_jax.pose.estimate import PoseEstimator
+    from humar_jax.pose.video import VideoSet, prefetch
+
+    trial = require(shared_data / TRIAL)
+    paths = [require(trial / "videos" / f"cam0{c}.mp4") for c in (1, 2)]
+    runs = []
+    for parallel in (False, True):
+        videos = VideoSet(paths)
+        est = PoseEstimator("blazepose", 2, models=blazepose_models, parallel=parallel)
+        frames = prefetch(videos.frames(12)) if parallel else videos.frames(12)
+        runs.append([(t, *est(images)) for _, t, images in frames])
+        videos.close(), est.close()
+    assert len(runs[0]) == len(runs[1]) == 12
+    for (t0, xy0, c0), (t1, xy1, c1) in zip(*runs):
+        np.testing.assert_array_equal(t0, t1)
+        np.testing.assert_array_equal(xy0, xy1)
+        np.testing.assert_array_equal(c0, c1)
+    assert np.isfinite(runs[1][-1][1]).sum() > 40  # both people found (not two empty results)
+    with pytest.raises(ValueError, match="at most once"):
+        PoseEstimator("blazepose", 2, models=blazepose_models)([np.zeros((8, 8, 3), np.uint8)] * 2, views=[0, 0])
+
+
+def test_prefetch_order_errors_and_early_stop():
+    import threading
+    import time
+
+    from humar_jax.pose.video import prefetch
+
+    assert list(prefetch(iter(range(100)), depth=3)) == list(range(100))
+
+    def failing():
+        yield 1
+        yield 2
+        raise OSError("disk gone")
+
+    got = []
+    with pytest.raises(OSError, match="disk gone"):
+        for x in prefetch(failing()):
+            got.append(x)
+    assert got == [1, 2]  # raised where it happened, after the items before it
+
+    pulled = []
+
+    def endless():
+        i = 0
+        while True:
+            pulled.append(i)
+            yield i
+            i += 1
+
+    before = threading.active_count()
+    for x in prefetch(endless(), depth=2):
+        if x == 5:
+            break
+    time.sleep(0.2)
+    assert threading.active_count() == before  # the reader stopped when the loop was left
+    assert len(pulled) <= 5 + 1 + 2 + 1  # it read at most depth ahead (plus the item in its hands)
+    with pytest.raises(ValueError, match="depth"):
+        next(prefetch(iter([]), depth=0))

@@ -9,9 +9,16 @@ returns Halpe-26 keypoints ``(V, 26, 2)`` (image pixels, NaN where not found) an
 * ``rtmpose`` (``pose_model``: the user's Halpe-26 or COCO-17 RTMPose ONNX): top-down from the
   previous frame's keypoints; where there are none, BlazePose's detector gives the person box (the
   ROI's square). COCO-17 models leave the Halpe-only points NaN, ``Hip`` synthesised.
+
+With several views the views run concurrently, one worker thread per view (``parallel=True``, the
+default): each view has its own tracker and LiteRT interpreters, and LiteRT, OpenCV and onnxruntime
+release the GIL while they compute, so two views take about one view's time on two cores (measured
+in ``experiments/bench_pipeline.py``). The results are the same as one after the other.
 """
 
 from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -33,13 +40,15 @@ def check_backend(backend: str, pose_model) -> None:
 
 
 class PoseEstimator:
-    def __init__(self, backend: str = "blazepose", views: int = 1, pose_model=None, models=None):
+    def __init__(self, backend: str = "blazepose", views: int = 1, pose_model=None, models=None,
+                 parallel: bool = True):
         check_backend(backend, pose_model)
         from humar_jax.pose.blazepose import BlazePose
 
         self.backend = backend
         self.pose_model = pose_model
         self._blaze = [BlazePose(models) for _ in range(views)]
+        self._pool = ThreadPoolExecutor(views, thread_name_prefix="humar-pose") if parallel and views > 1 else None
         if backend == "rtmpose":
             from humar_jax.pose.rtmpose import RTMPose
 
@@ -70,22 +79,35 @@ class PoseEstimator:
         conf = np.where(np.isfinite(xy).all(axis=1), np.clip(score, 0, 1), 0.0)
         return xy, conf
 
+    def _view(self, v: int, image: np.ndarray):
+        from humar_jax.pose.blazepose import to_halpe26
+
+        if self.backend == "rtmpose":
+            return self._rtmpose_view(v, image)
+        lm, _ = self._blaze[v](image)
+        return to_halpe26(lm) if lm is not None else (np.full((26, 2), np.nan), np.zeros(26))
+
     def __call__(self, images, views=None) -> tuple[np.ndarray, np.ndarray]:
         """Halpe-26 ``(xy (n, 26, 2), conf (n, 26))`` of ``images``, one per view; ``views``: which
         view (tracker) each image is, when not all views have a frame (default ``0..n-1``)."""
-        from humar_jax.pose.blazepose import to_halpe26
-
-        views = range(len(images)) if views is None else views
+        views = list(range(len(images)) if views is None else views)
+        if len(set(views)) != len(views):
+            raise ValueError(f"each view at most once per call, got views {views}")
+        if self._pool is not None and len(images) > 1:
+            res = list(self._pool.map(self._view, views, images))
+        else:
+            res = [self._view(v, img) for v, img in zip(views, images)]
         xy = np.full((len(images), 26, 2), np.nan)
         conf = np.zeros((len(images), 26))
-        for i, (v, img) in enumerate(zip(views, images)):
-            if self.backend == "blazepose":
-                lm, _ = self._blaze[v](img)
-                if lm is not None:
-                    xy[i], conf[i] = to_halpe26(lm)
-            else:
-                xy[i], conf[i] = self._rtmpose_view(v, img)
+        for i, (a, c) in enumerate(res):
+            xy[i], conf[i] = a, c
         return xy, conf
+
+    def close(self) -> None:
+        """Stop the worker threads (also at interpreter exit)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     @property
     def detector_runs(self) -> list[int]:

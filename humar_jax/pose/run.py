@@ -36,7 +36,9 @@ def estimate_videos(videos, est, folder: Path, frames: int | None = None, progre
     sheet, t0, found = [], time.perf_counter(), [0] * len(names)
     targets = {0} if not total else {0, total // 2, total - 1}
     last, times, xys, confs = None, [], [], []
-    for i, t, images in tqdm(videos.frames(frames or None), total=total, unit="frame", desc=desc,
+    from humar_jax.pose.video import prefetch
+
+    for i, t, images in tqdm(prefetch(videos.frames(frames or None)), total=total, unit="frame", desc=desc,
                              disable=True if not progress else None, leave=False):
         interrupts.checkpoint()
         xy, conf = est(images)

@@ -10,7 +10,7 @@ at another rate is paired, not shifted.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -93,3 +93,50 @@ class VideoSet:
     def close(self) -> None:
         for c in self.caps:
             c.release()
+
+
+def prefetch(items: Iterable, depth: int = 2) -> Iterator:
+    """``items`` read ahead by a background thread, at most ``depth`` waiting: video decoding then
+    overlaps the pose stage instead of adding to it. Same items, same order; an exception in the
+    reader is raised here, at the item where it happened; closing the generator (or leaving the loop)
+    stops the reader."""
+    import queue
+    import threading
+
+    if depth < 1:
+        raise ValueError(f"prefetch depth must be >= 1, got {depth}")
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end, failed = object(), object()
+
+    def put(x) -> bool:
+        while not stop.is_set():
+            try:
+                q.put(x, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def reader():
+        try:
+            for x in items:
+                if not put((None, x)):
+                    return
+            put((end, None))
+        except BaseException as exc:  # handed to the consumer, raised there
+            put((failed, exc))
+
+    th = threading.Thread(target=reader, name="humar-prefetch", daemon=True)
+    th.start()
+    try:
+        while True:
+            tag, x = q.get()
+            if tag is end:
+                return
+            if tag is failed:
+                raise x
+            yield x
+    finally:
+        stop.set()
+        th.join(timeout=5.0)
