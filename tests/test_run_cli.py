@@ -90,3 +90,46 @@ def test_bad_input_is_refused_and_loses_nothing(demo, tmp_path, capsys):
     refused(capsys, _args(demo, full), expect="not an empty folder", outputs=[full / "keep.txt"])
     refused(capsys, _args(demo, demo["pose"][0]), expect="--out", inputs=demo["pose"])
     assert not out.exists() and not any(p.name.startswith(".out.partial") for p in tmp_path.iterdir())
+
+
+def test_run_on_two_real_videos_writes_the_overlay(demo, tmp_path, augmenter_weights, blazepose_models):
+    """`humar run --video` (BlazePose, two of the demo's cameras, 40 frame sets): every output, and an
+    overlay MP4 of the two views side by side under a banner, one frame per frame set, with the
+    triangulated keypoints drawn where the calibration projects them (checked with OpenCV's own
+    projection on the written TRC, the ring's colour read back from the video)."""
+    import cv2
+
+    from humar_jax.camera.io import read_calibration_world
+    from humar_jax.io.trc import read_trc_world
+
+    videos = [require(demo["pose"][c].parent.parent / "videos" / f"cam0{c + 1}.mp4") for c in (0, 1)]
+    out = tmp_path / "vid"
+    assert main([str(a) for a in ["run", "--calib", demo["calib"], "--video", *videos, "--cameras", "0,1", "--height",
+                                  "1.72", "--mass", "70", "--out", out, "--frames", "40", "--calibration-s", "0.3",
+                                  "--no-progress"]]) == 0
+    assert {"vid.trc", "vid.mot", "summary.json", "overlay.mp4", "pose"} <= {p.name for p in out.iterdir()}
+    cap = cv2.VideoCapture(str(out / "overlay.mp4"))
+    frames = []
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        frames.append(img)
+    assert len(frames) == 40
+    h, w = frames[0].shape[:2]
+    tile_w = int(round(1080 * 480 / 1920))
+    assert h == 480 + 30 and w in (2 * tile_w, 2 * tile_w - 1)
+    rig, _ = read_calibration_world(demo["calib"])
+    names, x, _ = read_trc_world(out / "vid.trc")
+    t = 30
+    k = names.names.index("RKnee")
+    assert np.isfinite(x[t, k]).all()
+    cam = rig.subset("0,1", min_cameras=2)
+    R, tv, K, dist = (np.asarray(a, np.float64) for a in (cam.R_cam_world, cam.t_cam_world_m, cam.K, cam.dist))
+    greens = []
+    for v in range(2):
+        uv, _ = cv2.projectPoints(x[t, k][None], cv2.Rodrigues(R[v])[0], tv[v], K[v], dist[v])
+        u, vv = uv.ravel() * 480 / 1920 + np.array([v * tile_w, 30])
+        patch = frames[t][int(vv) - 6:int(vv) + 7, int(u) - 6:int(u) + 7].reshape(-1, 3).astype(int)
+        greens.append(np.max(patch[:, 1] - np.maximum(patch[:, 0], patch[:, 2])))  # the ring: green above blue/red
+    assert min(greens) > 80, greens

@@ -52,6 +52,8 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="2D pose model (default blazepose: `humar pose install`)")
     v.add_argument("--pose-model", metavar="ONNX", default=None, help="RTMPose .onnx for --backend rtmpose")
     v.add_argument("--frames", type=int, default=0, help="stop after this many frame sets (default 0: all)")
+    v.add_argument("--no-overlay", action="store_true",
+                   help="skip overlay.mp4 (the views side by side: detections, reprojected 3D keypoints, labels)")
     p = parser.add_argument_group("pipeline")
     p.add_argument("--calibration-s", type=float, default=1.5, help="standing window the subject is calibrated on, s")
     p.add_argument("--search-s", type=float, default=10.0,
@@ -109,6 +111,29 @@ def _read_videos(videos, args, folder, desc):
     finally:
         vs.close()
     return from_pose_run(res)
+
+
+def _write_overlay(path, videos, rig, recording, out, spec, no_progress: bool) -> None:
+    """``overlay.mp4``: the run's frame sets decoded again, detections and reprojected keypoints drawn."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from humar_jax.camera.model import project
+    from humar_jax.pipeline.outputs import flag_names
+    from humar_jax.pose.overlay import notes, write_overlay
+    from humar_jax.pose.video import VideoSet, prefetch
+
+    uv, _ = project(rig, np.nan_to_num(np.asarray(out.kp_world_m, np.float32), nan=0.0))  # (T, 26, V, 2)
+    uv = np.where(np.asarray(out.kp_valid)[..., None, None], np.asarray(uv), np.nan).swapaxes(1, 2)
+    view_notes, frame_notes = notes(out, spec, recording.time_s, flag_names)
+    vs = VideoSet(videos)
+    try:
+        frames = tqdm(prefetch(vs.frames(recording.num_frames)), total=recording.num_frames, unit="frame",
+                      desc="overlay", leave=False, disable=True if no_progress else None)
+        write_overlay(path, frames, vs.names, recording.uv_px, recording.conf, uv, view_notes, frame_notes,
+                      recording.rate_hz)
+    finally:
+        vs.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -173,12 +198,15 @@ def run(args: argparse.Namespace) -> int:
                           f"{stem}: {recording.num_frames} frames, {recording.num_views} views at {recording.rate_hz:g} Hz; "
                           f"subject calibrated on {how}",
                           extra=dict(pose_seconds=pose_s))
+        if args.video and not args.no_overlay:
+            _write_overlay(tmp / "overlay.mp4", args.video, rig, recording, out, rec.spec, args.no_progress)
     interrupts.done()
     med = s["ik_rms_mm"]["median"]
     print(f"wrote {out_dir}: {s['frames']} frames from {s['views']} views at {recording.rate_hz:g} Hz; subject "
           f"calibrated on {how}; keypoints triangulated {100 * s['points_triangulated']:.1f}%; IK marker RMS median "
           f"{'n/a' if med is None else f'{med:.1f} mm'}; fused step {s['ms_per_frame']:.1f} ms/frame (compilation "
-          f"included); check {Path(out_dir) / 'summary.png'}")
+          f"included); check {Path(out_dir) / 'summary.png'}" +
+          (f" and {Path(out_dir) / 'overlay.mp4'}" if args.video and not args.no_overlay else ""))
     for g, d in s["labels"].items():
         top = sorted(d["confirmed_frames"].items(), key=lambda kv: -kv[1])[:4]
         print(f"  {g}: " + (", ".join(f"{k} {v}" for k, v in top) if top else "no label confirmed"))
