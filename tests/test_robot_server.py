@@ -302,6 +302,8 @@ def test_cli_runs_headless_writes_its_outputs_and_refuses_bad_input(tmp_path, ca
     refused(capsys, [*base, "--udp-port", "0", "--hold-s", "1", "--pause-s", "0.5"], expect="--pause-s")
     refused(capsys, [*base, "--udp-port", "0", "--trace", tmp_path / "t.txt"], expect="--trace")
     refused(capsys, [*base, "--udp-port", "0", "--decoder", "cusum", "--cusum-clip", "0"], expect="--cusum-clip")
+    refused(capsys, [*base, "--udp-port", "0", "--decoder", "hmm", "--hmm-switch-rate", "20"], expect="half a switch")
+    refused(capsys, [*base, "--udp-port", "0", "--decoder", "hmm", "--hmm-threshold", "1"], expect="--hmm-threshold")
     refused(capsys, [*base, "--udp-port", "0", "--ignore-flags", "sleepy"], expect="sleepy")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

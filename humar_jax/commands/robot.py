@@ -16,14 +16,20 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--udp-port", type=int, required=True, metavar="P",
                         help="UDP port to receive the datagrams on (0: any free port, printed)")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; 0.0.0.0: every interface)")
-    parser.add_argument("--decoder", choices=("vote", "cusum"), default="vote",
-                        help="label decoder: the paper's vote buffer (default) or the CUSUM (docs/robot.md)")
+    parser.add_argument("--decoder", choices=("vote", "cusum", "hmm"), default="vote",
+                        help="label decoder: the paper's vote buffer (default), the CUSUM or the HMM forward filter "
+                        "(docs/robot.md)")
     parser.add_argument("--vote-s", type=float, default=2.0, help="vote buffer length, s (the paper: 2)")
     parser.add_argument("--vote-threshold", type=float, default=0.5, help="share of the buffer a label must exceed (0.5)")
     parser.add_argument("--cusum-threshold", type=float, default=8.0, help="CUSUM threshold, nats (recommended 8)")
     parser.add_argument("--cusum-clip", type=float, default=2.0, help="CUSUM evidence clip per frame, nats (2)")
     parser.add_argument("--cusum-drift", type=float, default=0.0, help="CUSUM drift per frame, nats (0)")
-    parser.add_argument("--cusum-refractory", type=float, default=0.5, help="least time between confirmations, s (0.5)")
+    parser.add_argument("--cusum-refractory", type=float, default=0.5,
+                        help="least time between confirmations, s (0.5; the HMM's too)")
+    parser.add_argument("--hmm-threshold", type=float, default=0.99, help="HMM posterior that confirms (0.99)")
+    parser.add_argument("--hmm-switch-rate", type=float, default=1.0, help="HMM class switches per second (1)")
+    parser.add_argument("--hmm-temperature", type=float, default=1.0, help="HMM likelihood exponent (1)")
+    parser.add_argument("--hmm-floor", type=float, default=0.06, help="HMM probability floor (0.06)")
     parser.add_argument("--frame-rate", type=float, default=10.0,
                         help="the sender's frame rate, Hz: one datagram is one decoder frame (default 10)")
     parser.add_argument("--commands", metavar="FILE.json", default=None,
@@ -70,6 +76,16 @@ def configs(args: argparse.Namespace):
         check_range("--vote-s", args.vote_s, 0.1, 60.0, unit=" s")
         check_range("--vote-threshold", args.vote_threshold, 0.0, 0.99)
         decoder = D.VoteConfig(threshold=args.vote_threshold, buffer_s=args.vote_s, frame_rate_hz=rate)
+    elif args.decoder == "hmm":
+        check_range("--hmm-threshold", args.hmm_threshold, 0.5, 0.999999)
+        check_range("--hmm-switch-rate", args.hmm_switch_rate, 1e-4, 0.5 * rate, unit=" /s",
+                    hint="at most half a switch per frame")
+        check_range("--hmm-temperature", args.hmm_temperature, 0.01, 100.0)
+        check_range("--hmm-floor", args.hmm_floor, 1e-9, 0.099)
+        check_range("--cusum-refractory", args.cusum_refractory, 0.0, 60.0, unit=" s")
+        decoder = D.HmmConfig(threshold=args.hmm_threshold, switch_rate_per_s=args.hmm_switch_rate,
+                              temperature=args.hmm_temperature, prob_floor=args.hmm_floor,
+                              refractory_s=args.cusum_refractory, frame_rate_hz=rate)
     else:
         check_range("--cusum-threshold", args.cusum_threshold, 0.1, 1000.0, unit=" nats")
         check_range("--cusum-clip", args.cusum_clip, 0.01, 100.0, unit=" nats")

@@ -11,10 +11,10 @@ Every decoder has the same interface, dispatched on the type of its config:
   batch of configs whose traced fields are arrays) and ``lax.scan`` (over frames) all apply.
 * :func:`decode` scans a whole ``(T, C)`` sequence.
 
-Configs are frozen dataclasses and pytrees: fields that decide shapes (the vote buffer's length, the
-frame rate) are static, thresholds are traced, so a parameter sweep can ``vmap`` over thresholds
-without recompiling. Validation raises :class:`~humar_jax.errors.ConfigError` for concrete values
-(it is skipped for traced ones).
+Configs are frozen dataclasses and pytrees: fields that decide shapes or are tables (the vote
+buffer's length, the frame rate, the HMM's class prior) are static, thresholds are traced, so a
+parameter sweep can ``vmap`` over thresholds without recompiling. Validation raises
+:class:`~humar_jax.errors.ConfigError` for concrete values (it is skipped for traced ones).
 
 Decoders:
 
@@ -38,6 +38,30 @@ Decoders:
   never is when ``evidence_clip_nats < threshold_nats``), and a clean step change with confident
   frames is confirmed after exactly that many frames; a wrong frame inside a run costs it up to
   ``evidence_clip_nats`` back, instead of a vote, so isolated errors only delay it.
+* :class:`HmmConfig` -- an HMM forward filter in the hybrid HMM / neural-net style (Bourlard and
+  Morgan: a classifier's posterior divided by the class prior is a likelihood up to a factor that
+  does not depend on the class). The hidden state is the class the person is showing, a sticky
+  Markov chain: per frame it stays with probability ``1 - q`` and switches with probability ``q``,
+  uniformly to one of the ``C - 1`` others, ``q = switch_rate_per_s / frame_rate_hz``. The emission
+  of a frame is the recogniser's own probability as a scaled likelihood, floored and tempered::
+
+      log A_jc = log(1 - q) if j == c else log(q / (C - 1))
+      log e_c  = temperature * (log max(p_c, prob_floor) - log prior_c)
+      l_c     <- logsumexp_j(l_j + log A_jc) + log e_c,   then   l <- l - logsumexp(l)
+
+  ``l = log P(class | frames so far)``, the normalised forward posterior, kept in logs and
+  renormalised every frame (so it neither underflows nor overflows in float32 on sequences of any
+  length; it is bounded below by about ``log(q / (C - 1)) - temperature x log(1 / prob_floor)``).
+  It starts uniform; the class prior is uniform unless ``class_prior`` is given. A class ``c``
+  other than the confirmed one is confirmed when ``P(c) >= threshold`` and at least
+  ``refractory_s`` passed since the last confirmation (the posterior is *not* reset: it is the
+  filter's belief, not a score); the refractory time keeps a flicker from confirming twice (away
+  and back). It assumes what a hybrid HMM assumes: frames independent given the class (false for a
+  recogniser whose 2 s windows overlap; ``temperature < 1`` discounts the repeated evidence and the
+  recogniser's over-confidence), and a sticky chain with one switch rate and no preferred
+  successor. It uses only the probabilities it is fed and its own parameters: no confusion matrix
+  (in particular not the one :mod:`humar_jax.robot.trials` draws its recognition errors from; that
+  would be an inverse crime).
 """
 
 from __future__ import annotations
@@ -131,21 +155,81 @@ class CusumState:
     since_confirm_s: jax.Array
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class HmmConfig:
+    """HMM forward filter on scaled likelihoods (module docstring); all traced but the class prior
+    and the rate. ``threshold``: the posterior that confirms (in ``(0, 1)``); ``switch_rate_per_s``:
+    the chain's expected switches per second (> 0, at most half a switch per frame:
+    ``switch_rate_per_s / frame_rate_hz <= 0.5``); ``temperature``: the exponent of the scaled
+    likelihood (> 0; 1 = the recogniser taken at its word); ``refractory_s``: the least time between
+    two confirmations (>= 0); ``prob_floor``: probabilities are floored at this (> 0, < 0.1);
+    ``class_prior`` (static): the recogniser's training class frequencies, ``C`` positive numbers
+    (normalised here), or ``None`` for uniform; ``frame_rate_hz`` (static). The defaults are the
+    HMM setting ``experiments/decoder_sweep.py`` recommends (``docs/robot.md``)."""
+
+    threshold: float = 0.99
+    switch_rate_per_s: float = 1.0
+    temperature: float = 1.0
+    refractory_s: float = 0.5
+    prob_floor: float = 0.06
+    class_prior: tuple | None = _static(None)
+    frame_rate_hz: float = _static(10.0)
+
+    def __post_init__(self):
+        if not self.frame_rate_hz > 0:
+            raise ConfigError(f"HmmConfig.frame_rate_hz must be > 0, got {self.frame_rate_hz}")
+        for name, lo, strict in (("switch_rate_per_s", 0.0, True), ("temperature", 0.0, True),
+                                 ("refractory_s", 0.0, False), ("prob_floor", 0.0, True)):
+            v = getattr(self, name)
+            if _concrete(v) and not (float(v) > lo if strict else float(v) >= lo):
+                raise ConfigError(f"HmmConfig.{name} must be {'>' if strict else '>='} {lo}, got {v}")
+        if _concrete(self.threshold) and not 0.0 < float(self.threshold) < 1.0:
+            raise ConfigError(f"HmmConfig.threshold is a posterior probability in (0, 1), got {self.threshold}")
+        if _concrete(self.switch_rate_per_s) and float(self.switch_rate_per_s) / self.frame_rate_hz > 0.5:
+            raise ConfigError(f"HmmConfig.switch_rate_per_s = {self.switch_rate_per_s} is more than half a switch per "
+                              f"frame at {self.frame_rate_hz} Hz; the chain would not be sticky")
+        if _concrete(self.prob_floor) and float(self.prob_floor) >= 0.1:
+            raise ConfigError(f"HmmConfig.prob_floor must be a small probability (< 0.1), got {self.prob_floor}")
+        if self.class_prior is not None:
+            prior = np.asarray(self.class_prior, float)
+            if prior.ndim != 1 or prior.size < 2 or not np.all(np.isfinite(prior)) or prior.min() <= 0:
+                raise ConfigError(f"HmmConfig.class_prior must be >= 2 positive numbers (or None), got {self.class_prior}")
+            object.__setattr__(self, "class_prior", tuple(float(x) for x in prior / prior.sum()))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class HmmState:
+    """``log_post (C,)`` float32 log posterior of the class (normalised); ``confirmed ()`` int32
+    (-1 = none yet); ``since_confirm_s ()`` float32, time since the last confirmation (capped at 1e4 s)."""
+
+    log_post: jax.Array
+    confirmed: jax.Array
+    since_confirm_s: jax.Array
+
+
 def _check_classes(num_classes: int):
     if int(num_classes) < 2:
         raise ConfigError(f"a decoder needs >= 2 classes, got {num_classes}")
 
 
 def init(config, num_classes: int):
-    """The empty decoder state of ``config`` (:class:`VoteConfig` or :class:`CusumConfig`) for
-    ``num_classes`` classes: nothing confirmed, an empty buffer / zero scores."""
+    """The empty decoder state of ``config`` (:class:`VoteConfig`, :class:`CusumConfig` or
+    :class:`HmmConfig`) for ``num_classes`` classes: nothing confirmed, an empty buffer / zero
+    scores / a uniform posterior."""
     _check_classes(num_classes)
     if isinstance(config, VoteConfig):
         return _vote.vote_init(config.buffer_frames)
     if isinstance(config, CusumConfig):
         return CusumState(scores=jnp.zeros(int(num_classes), jnp.float32), confirmed=jnp.int32(-1),
                           since_confirm_s=jnp.float32(1e4))
-    raise ConfigError(f"unknown decoder config {type(config).__name__}; use VoteConfig or CusumConfig")
+    if isinstance(config, HmmConfig):
+        if config.class_prior is not None and len(config.class_prior) != int(num_classes):
+            raise ConfigError(f"HmmConfig.class_prior holds {len(config.class_prior)} classes, the decoder {num_classes}")
+        return HmmState(log_post=jnp.full(int(num_classes), -math.log(int(num_classes)), jnp.float32),
+                        confirmed=jnp.int32(-1), since_confirm_s=jnp.float32(1e4))
+    raise ConfigError(f"unknown decoder config {type(config).__name__}; use {_NAMES}")
 
 
 def step(config, state, probs):
@@ -160,7 +244,9 @@ def step(config, state, probs):
         return state, state.confirmed
     if isinstance(config, CusumConfig):
         return _cusum_step(config, state, probs)
-    raise ConfigError(f"unknown decoder config {type(config).__name__}; use VoteConfig or CusumConfig")
+    if isinstance(config, HmmConfig):
+        return _hmm_step(config, state, probs)
+    raise ConfigError(f"unknown decoder config {type(config).__name__}; use {_NAMES}")
 
 
 def cusum_evidence(probs, prob_floor, clip_nats):
@@ -189,6 +275,51 @@ def _cusum_step(cfg: CusumConfig, s: CusumState, probs):
     return new, new.confirmed
 
 
+def hmm_log_emission(probs, temperature, prob_floor, class_prior=None):
+    """``(..., C)`` log scaled likelihoods ``temperature x (log max(p, floor) - log prior)``."""
+    logp = jnp.log(jnp.maximum(probs, prob_floor))
+    if class_prior is not None:
+        logp = logp - jnp.log(jnp.asarray(class_prior, jnp.float32))
+    return temperature * logp
+
+
+def _hmm_filter(cfg: HmmConfig, log_post, probs):
+    """One forward step: the previous log posterior ``(C,)`` -> the new one (module docstring)."""
+    C = probs.shape[0]
+    q = cfg.switch_rate_per_s / cfg.frame_rate_hz
+    log_a = jnp.where(jnp.eye(C, dtype=bool), jnp.log1p(-q), jnp.log(q / (C - 1)))  # rows: from, columns: to
+    u = jax.nn.logsumexp(log_post[:, None] + log_a, axis=0) + hmm_log_emission(probs, cfg.temperature, cfg.prob_floor,
+                                                                                  cfg.class_prior)
+    return (u - jax.nn.logsumexp(u)).astype(jnp.float32)
+
+
+def _hmm_step(cfg: HmmConfig, s: HmmState, probs):
+    C = probs.shape[0]
+    log_post = _hmm_filter(cfg, s.log_post, probs)
+    since = jnp.minimum(s.since_confirm_s + 1.0 / cfg.frame_rate_hz, 1e4)
+    cand = (log_post >= jnp.log(cfg.threshold)) & (jnp.arange(C) != s.confirmed)
+    fire = jnp.any(cand) & (since >= cfg.refractory_s - 1e-6)
+    best = jnp.argmax(jnp.where(cand, log_post, -jnp.inf)).astype(jnp.int32)
+    new = HmmState(log_post=log_post, confirmed=jnp.where(fire, best, s.confirmed).astype(jnp.int32),
+                   since_confirm_s=jnp.where(fire, 0.0, since).astype(jnp.float32))
+    return new, new.confirmed
+
+
+def hmm_log_posterior(config: HmmConfig, probs):
+    """``(T, C)`` float32 forward log posteriors of a sequence ``probs (T, C)`` from a uniform start
+    (what :class:`HmmConfig`'s decoder thresholds). Jittable."""
+    probs = jnp.asarray(probs, jnp.float32)
+    if probs.ndim != 2:
+        raise ConfigError(f"hmm_log_posterior takes probs (T, C), got shape {probs.shape}")
+
+    def body(lp, p):
+        lp = _hmm_filter(config, lp, p)
+        return lp, lp
+
+    _, out = jax.lax.scan(body, init(config, probs.shape[1]).log_post, probs)
+    return out
+
+
 def decode(config, probs):
     """Confirmed labels ``(T,)`` int32 of a probability sequence ``probs (T, C)`` (a scan of
     :func:`step` from :func:`init`); ``vmap`` it for ``(W, T, C)``. Jittable (``config`` a pytree)."""
@@ -204,7 +335,8 @@ def decode(config, probs):
 
 
 #: Decoder names (for the experiments' command lines) -> config class.
-DECODERS = {"vote": VoteConfig, "cusum": CusumConfig}
+DECODERS = {"vote": VoteConfig, "cusum": CusumConfig, "hmm": HmmConfig}
+_NAMES = "VoteConfig, CusumConfig or HmmConfig"
 
 
 def paper_vote_config(frame_rate_hz: float = 10.0) -> VoteConfig:
