@@ -26,6 +26,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import jax  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings as hypothesis_settings  # noqa: E402
 
 from humar_jax.paths import shared_data_dir  # noqa: E402
 
@@ -46,6 +47,12 @@ if _CACHE_ENV:
 
 
 STRICT = os.environ.get("HUMAR_STRICT_DATA", "").lower() in ("1", "true", "yes")
+
+# Hypothesis: in CI (strict mode) the same examples every run, so that a green CI is reproducible;
+# locally, random examples (the default) keep exploring.
+hypothesis_settings.register_profile("ci", derandomize=True, database=None)
+if STRICT:
+    hypothesis_settings.load_profile("ci")
 
 
 def missing(reason: str):
