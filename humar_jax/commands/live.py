@@ -195,6 +195,8 @@ def run(args: argparse.Namespace) -> int:
             p.join(timeout=2.0)
         if sender is not None:
             sender.close()
+        if estimator is not None:
+            estimator.close()
     errors = [p.error for p in producers if p.error is not None]
     if not args.quiet:
         print(file=sys.stderr)

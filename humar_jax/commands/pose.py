@@ -76,6 +76,7 @@ def run_videos(args: argparse.Namespace) -> int:
                                       sources=args.video)
     finally:
         videos.close()
+        est.close()
     interrupts.done()
     found = summary["frames_with_a_person"]
     print(f"wrote {out}: {summary['frames']} frame sets from {len(names)} cameras "

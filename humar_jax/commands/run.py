@@ -104,12 +104,15 @@ def _read_videos(videos, args, folder, desc):
 
     check_backend(args.backend, args.pose_model)
     vs = VideoSet(videos)
+    est = None
     try:
         est = PoseEstimator(args.backend, len(vs.names), args.pose_model)
         folder.mkdir(parents=True)
         res = estimate_videos(vs, est, folder, args.frames, progress=not args.no_progress, desc=desc, sources=videos)
     finally:
         vs.close()
+        if est is not None:
+            est.close()
     return from_pose_run(res)
 
 
