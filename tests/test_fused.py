@@ -161,3 +161,81 @@ def test_configuration_errors_are_clear(setup):
         ST.make_config(setup["rec"], 30.0, vote_threshold=1.5)
     cfg = ST.make_config(setup["rec"], 30.0)
     assert cfg.decimation == 3 and cfg.calibration_frames == 45 and cfg.vote_frames == 20
+
+
+def _with_pelvis_inputs(rec):
+    """The shipped recogniser with its first group re-made to also take the three pelvis-relative
+    inputs (fresh random weights: only the inputs are under test)."""
+    import dataclasses
+
+    import jax
+
+    from humar_jax.recognition.checkpoint import GroupModel
+    from humar_jax.recognition.data import Normaliser
+    from humar_jax.recognition.features import PELVIS_REL
+    from humar_jax.recognition.model import init_params
+
+    g0 = rec.spec.groups[0]
+    g = dataclasses.replace(g0, angle_inputs=tuple(g0.angle_inputs) + PELVIS_REL)
+    m0 = rec.model(g0.name)
+    cfg = dataclasses.replace(m0.config, num_inputs=m0.config.num_inputs + 3)
+    norm = Normaliser(np.r_[m0.norm.mean, 0.1, -0.1, 0.2].astype(np.float32),
+                      np.r_[m0.norm.std, 0.5, 0.25, 2.0].astype(np.float32))
+    model = GroupModel(g0.name, cfg, init_params(cfg, jax.random.PRNGKey(0)), norm)
+    spec = dataclasses.replace(rec.spec, groups=(g,) + tuple(rec.spec.groups[1:]))
+    return dataclasses.replace(rec, spec=spec, models=(model,) + tuple(rec.models[1:]))
+
+
+def test_pelvis_relative_inputs_are_computed_in_the_step(setup):
+    """A recogniser taking the pelvis orientation relative to the subject's reference: the step's
+    ``pelvis_rel_rad`` equals SciPy on the step's own pelvis angles (the reference: the chordal mean
+    of the first 1.5 s of calibrated frames, the running mean while it fills; the offline
+    ``relative_pelvis`` with its final reference once it is full), and those values (normalised)
+    are what enters the group's recogniser window."""
+    from scipy.spatial.transform import Rotation
+
+    from humar_jax.body.dofs import dof_indices
+    from humar_jax.recognition.features import PELVIS_REL, relative_pelvis
+
+    s, tr = setup, setup["trial"]
+    rec = _with_pelvis_inputs(s["rec"])
+    cfg = ST.make_config(rec, s["ds"].rate_hz)
+    assert cfg.pelvis_rel and cfg.pelvis_ref_frames == 15  # 1.5 s at 10 Hz
+    par = ST.make_params(rec, s["ds"].rig(), s["aug"])
+    st = ST.init_state(par, cfg, s["subj"]["height_m"], s["subj"]["mass_kg"])
+    out, _ = FU.run_sequence(par, st, tr["kp2d_px"], tr["kp2d_conf"], tr["time_s"], cfg)
+    cal = np.flatnonzero(np.isfinite(np.asarray(out.root)[:, 0]))
+    assert len(cal) > 60
+    root = np.asarray(out.root, np.float64)[cal]  # a frame without IK targets holds the last pose
+    ok = np.isfinite(np.asarray(out.ik_rms_m))[cal]  # ... and does not join the reference
+    assert not ok.all()
+    got = np.asarray(out.pelvis_rel_rad, np.float64)[cal]
+    # independent reference: SciPy rotations, the running chordal mean of the reference frames
+    R = Rotation.from_euler("ZXY", root[:, 3:6]).as_matrix()
+    want = np.full_like(got, np.nan)
+    acc, n = np.zeros((3, 3)), 0
+    for t in range(len(root)):
+        if ok[t] and (t < cfg.pelvis_ref_frames or n == 0):
+            acc, n = acc + R[t], n + 1
+        U, _, Vt = np.linalg.svd(acc if n else R[t])
+        R_ref = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+        want[t] = Rotation.from_matrix(R_ref.T @ R[t]).as_euler("ZXY")
+    assert np.abs(got - want).max() < 2e-5, np.abs(got - want).max()
+    assert np.ptp(got[:, 2]) > 0.05  # the subject turns: not a constant
+    late = np.arange(len(root)) >= cfg.pelvis_ref_frames
+    offline = relative_pelvis(np.where(ok[:, None], root, np.nan), np.asarray(tr["time_s"])[cal])
+    assert np.abs(got[late & ok] - offline[late & ok]).max() < 2e-5
+    # the group's window holds (q[inputs], rel) normalised, in the checkpoint's order (stepped
+    # live-style: at 10 Hz every calibrated frame is pushed)
+    assert cfg.decimation == 1
+    g, m = rec.spec.groups[0], rec.model(rec.spec.groups[0].name)
+    st = ST.init_state(par, cfg, s["subj"]["height_m"], s["subj"]["mass_kg"])
+    for t in range(cfg.calibration_frames + 20):
+        st, o = FU.step(par, st, tr["kp2d_px"][t], tr["kp2d_conf"][t], np.float32(0.1), config=cfg)
+        if t == cfg.calibration_frames - 1:
+            st, why = FU.calibrate(par, st, cfg)
+            assert not why, why
+    x = np.r_[np.asarray(o.q_rad)[dof_indices([n for n in g.angle_inputs if n not in PELVIS_REL])],
+              np.asarray(o.pelvis_rel_rad)]
+    assert np.isfinite(x).all()
+    np.testing.assert_allclose(np.asarray(st.rec_x[0])[-1], (x - m.norm.mean) / m.norm.std, atol=1e-5)

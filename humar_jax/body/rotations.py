@@ -46,3 +46,11 @@ def decompose_zxy(R: jax.Array) -> jax.Array:
     a = jnp.where(regular, atan2_safe(-R[..., 0, 1], R[..., 1, 1]), atan2_safe(R[..., 1, 0], R[..., 0, 0]))
     c = jnp.where(regular, atan2_safe(-R[..., 2, 0], R[..., 2, 2]), 0.0)
     return jnp.stack([a, b, c], axis=-1)
+
+
+def nearest_rotation(M: jax.Array) -> jax.Array:
+    """The rotation nearest ``M (3, 3)`` in the Frobenius norm (``U diag(1, 1, det) V^T`` of its
+    SVD): applied to a sum of rotations, their chordal mean."""
+    U, _, Vt = jnp.linalg.svd(M)
+    d = jnp.sign(jnp.linalg.det(U @ Vt))
+    return U @ jnp.diag(jnp.array([1.0, 1.0, 1.0], M.dtype).at[2].set(d)) @ Vt

@@ -68,10 +68,27 @@ def _flags(uv_px, conf, min_conf, tri, aug_valid, calibrated, ik_ok, warming):
     return sum(jnp.where(c, jnp.int32(b), jnp.int32(0)) for c, b in bits)
 
 
-def _features(config: FusedConfig, kp, markers, q):
+def _features(config: FusedConfig, kp, markers, q, pelvis_rel):
     if config.input_kind == "angles":
-        return q
+        return jnp.concatenate([q, pelvis_rel]) if config.pelvis_rel else q
     return (kp if config.input_kind == "jcp" else markers).reshape(-1)
+
+
+def _pelvis_relative(state: PipelineState, root, use_frame, config: FusedConfig):
+    """``(sum, n, rel (3,))``: the pelvis rotation ``R(t)`` (ZXY ``root[3:6]``) joins the reference
+    when ``use_frame`` and fewer than ``config.pelvis_ref_frames`` calibrated frames have passed
+    (or, if none of those was usable, the first usable frame after them, as offline); the reference is the chordal mean of those so far (the current frame's rotation before any), and
+    ``rel`` the ZXY angles of ``R_ref^T R(t)``, as :func:`humar_jax.recognition.features.relative_pelvis`
+    computes offline (identical once the reference is complete; during its first
+    ``pelvis_ref_frames`` frames the step's reference is the running mean, the offline one the final)."""
+    from humar_jax.body.rotations import decompose_zxy, nearest_rotation, rot_zxy
+
+    R = rot_zxy(root[3], root[4], root[5])
+    add = use_frame & ((state.tick < config.pelvis_ref_frames) | (state.pelvis_ref_n == 0))
+    total = state.pelvis_ref_sum + jnp.where(add, R, 0.0)
+    n = state.pelvis_ref_n + add.astype(jnp.int32)
+    R_ref = jnp.where(n > 0, nearest_rotation(total), R)
+    return total, n, decompose_zxy(R_ref.T @ R).astype(jnp.float32)
 
 
 def _recognise(params: FusedParams, state: PipelineState, x_all, push, config: FusedConfig):
@@ -131,7 +148,12 @@ def step_kernel(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, co
     ik_ok = rms <= config.max_ik_rms_m  # NaN (no target) fails too; LM's own test is not a quality bound
     q = jnp.where(calibrated, x[6:], jnp.nan)
     push = calibrated & (state.tick % config.decimation == 0)
-    rec_x, probs, votes, frame_label, label = _recognise(params, state, _features(config, kp, markers, q), push, config)
+    ref_sum, ref_n, rel = state.pelvis_ref_sum, state.pelvis_ref_n, jnp.full(3, jnp.nan, jnp.float32)
+    if config.pelvis_rel:
+        ref_sum, ref_n, rel = _pelvis_relative(state, x[:6], calibrated & jnp.isfinite(rms), config)
+        rel = jnp.where(calibrated, rel, jnp.nan)
+    rec_x, probs, votes, frame_label, label = _recognise(params, state, _features(config, kp, markers, q, rel), push,
+                                                         config)
     rec_count = state.rec_count + push.astype(jnp.int32)
     flags = _flags(uv_px, conf, config.triangulation.min_confidence, tri, aug_valid, calibrated, ik_ok,
                    rec_count < config.window)
@@ -139,11 +161,12 @@ def step_kernel(params: FusedParams, state: PipelineState, uv_px, conf, dt_s, co
         tri=tri_state, aug=aug_state, body=state.body, height_m=state.height_m, mass_kg=state.mass_kg,
         x_ik=x, calibrated=calibrated, calib_markers_m=calib_m, calib_ok=calib_ok, calib_count=calib_count,
         rec_x=rec_x, rec_count=rec_count, tick=state.tick + calibrated.astype(jnp.int32), probs=probs, votes=votes,
+        pelvis_ref_sum=ref_sum, pelvis_ref_n=ref_n,
     )  # fmt: skip
     out = FrameOutput(
         kp_world_m=kp, kp_valid=tri.valid, kp_rejected=tri.jump | tri.bone, reproj_px=tri.reproj_px, swapped=tri.swapped, markers_world_m=markers, aug_valid=aug_valid,
         q_rad=q, root=jnp.where(calibrated, x[:6], jnp.nan), ik_rms_m=rms, probs=probs, frame_label=frame_label,
-        label=label, flags=flags,
+        label=label, flags=flags, pelvis_rel_rad=rel,
     )  # fmt: skip
     return new, out
 

@@ -9,7 +9,8 @@ build them: :func:`make_config`, :func:`make_params`, :func:`init_state`.
 * :class:`PipelineState` (traced, one per stream): every carry of the chain. The triangulation's
   swap / gate history, the augmenter's LSTM state, the subject's body model (the template for the
   stated height until calibrated), the IK warm start, the calibration buffer, per group the
-  recogniser's window ring buffer, its last probabilities and the vote buffer.
+  recogniser's window ring buffer, its last probabilities and the vote buffer, and the running
+  reference of the pelvis-relative inputs.
 * :class:`FrameOutput`: what one frame gives (3D keypoints, markers, q, probabilities, voted
   labels, quality flags).
 
@@ -18,6 +19,7 @@ Quality flags are the bits of :data:`humar_jax.io.udp.FLAGS` (the UDP datagram c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import jax
@@ -27,6 +29,7 @@ import numpy as np
 from humar_jax import consistency as CONS
 from humar_jax import triangulation as TRI
 from humar_jax.augmenter import stream as AUG
+from humar_jax.body.dofs import NUM_DOFS
 from humar_jax.body.model import MARKER_NAMES, BodyModel, default_model
 from humar_jax.errors import ConfigError
 from humar_jax.ik import solve as IK
@@ -87,6 +90,9 @@ class FusedConfig:
         vote_frames: recogniser frames in the vote buffer (the paper: 2 s); ``vote_threshold``: the
             fraction of them a label must fill (the paper: 0.5).
         max_ik_rms_m: above this IK residual the frame is flagged ``ik_not_converged``.
+        pelvis_ref_frames: calibrated frames whose pelvis orientations make the reference of the
+            pelvis-relative inputs (:func:`humar_jax.recognition.features.relative_pelvis`'s first
+            1.5 s); ``pelvis_rel``: whether the recogniser takes them (computed in the step only then).
     """
 
     rate_hz: float
@@ -101,6 +107,8 @@ class FusedConfig:
     vote_frames: int = 20
     vote_threshold: float = 0.5
     max_ik_rms_m: float = 0.08
+    pelvis_ref_frames: int = 45
+    pelvis_rel: bool = False
 
     @property
     def layout(self) -> CONS.Layout:
@@ -149,7 +157,8 @@ class PipelineState:
             rec_count: ``()`` recogniser frames pushed; tick: ``()`` camera frames since calibration.
         probs: per group ``(C,)``, the last recogniser probabilities; votes: per group the
             :class:`~humar_jax.recognition.vote.VoteState`.
-        dt_s: ``()`` the previous frame's interval (for a lost frame's gap).
+        pelvis_ref_sum: ``(3, 3)`` the sum of the pelvis rotations of the reference frames so far,
+            pelvis_ref_n: ``()`` their count (the pelvis-relative inputs' reference: their chordal mean).
     """
 
     tri: object
@@ -167,6 +176,8 @@ class PipelineState:
     tick: jax.Array
     probs: tuple
     votes: tuple
+    pelvis_ref_sum: jax.Array
+    pelvis_ref_n: jax.Array
 
 
 @jax.tree_util.register_dataclass
@@ -183,6 +194,8 @@ class FrameOutput:
         probs: per group ``(C,)``; frame_label ``(G,)`` (arg-max, -1 none); label ``(G,)`` the
             voted (confirmed) label, -1 none.
         flags: ``()`` int32, bits of :data:`humar_jax.io.udp.FLAGS`.
+        pelvis_rel_rad: ``(3,)`` the pelvis orientation relative to the reference (tilt, list,
+            rotation; NaN unless the recogniser takes it and the stream is calibrated).
     """
 
     kp_world_m: jax.Array
@@ -199,6 +212,7 @@ class FrameOutput:
     frame_label: jax.Array
     label: jax.Array
     flags: jax.Array
+    pelvis_rel_rad: jax.Array
 
 
 def _group_specs(rec) -> tuple[tuple[GroupSpec, ...], tuple[GroupParams, ...]]:
@@ -208,12 +222,9 @@ def _group_specs(rec) -> tuple[tuple[GroupSpec, ...], tuple[GroupParams, ...]]:
     specs, params = [], []
     for g in rec.spec.groups:
         m = rec.model(g.name)
-        if rec.input_kind == "angles":
-            if any(n in PELVIS_REL for n in g.angle_inputs):
-                raise ConfigError(f"group {g.name!r} takes the pelvis orientation relative to the trial's start "
-                                  f"({', '.join(PELVIS_REL)}), which the fused step does not compute yet; use a "
-                                  "recogniser trained on joint angles only (HUMAR-S checkpoints are)")
-            cols = tuple(int(i) for i in dof_indices(g.angle_inputs))
+        if rec.input_kind == "angles":  # the step's angle vector: q (22) then the pelvis-relative 3
+            cols = tuple(NUM_DOFS + PELVIS_REL.index(n) if n in PELVIS_REL else int(dof_indices([n])[0])
+                         for n in g.angle_inputs)
         else:
             n = len(HALPE26.names) if rec.input_kind == "jcp" else len(MARKER_NAMES)
             cols = tuple(range(3 * n))
@@ -253,12 +264,16 @@ def make_config(rec, rate_hz: float, *, calibration_s: float = 1.5, vote_s: floa
     if not 0.0 < vote_s <= 60.0:
         raise ConfigError(f"the vote buffer must be 0-60 s long, got {vote_s}")
     specs, _ = _group_specs(rec)
+    from humar_jax.recognition.features import PELVIS_REL, REFERENCE_S
+
+    pelvis_rel = rec.input_kind == "angles" and any(n in PELVIS_REL for g in rec.spec.groups for n in g.angle_inputs)
     return FusedConfig(
         rate_hz=rate_hz, triangulation=triangulation or TRI.default_config(),
         consistency=consistency or CONS.ConsistencyConfig(), ik=ik or IK.default_config(),
         calibration_frames=max(2, int(round(calibration_s * rate_hz))), input_kind=rec.input_kind, groups=specs,
         window=int(rec.window), decimation=dec, vote_frames=max(1, int(round(vote_s * rec.rate_hz))),
         vote_threshold=float(vote_threshold), max_ik_rms_m=float(max_ik_rms_m),
+        pelvis_ref_frames=max(1, math.ceil(REFERENCE_S * rate_hz - 1e-9)), pelvis_rel=pelvis_rel,
     )  # fmt: skip
 
 
@@ -292,6 +307,7 @@ def init_state(params: FusedParams, config: FusedConfig, height_m: float, mass_k
         rec_count=jnp.int32(0), tick=jnp.int32(0),
         probs=tuple(jnp.full((g.num_classes,), jnp.nan, jnp.float32) for g in config.groups),
         votes=tuple(vote_init(config.vote_frames) for _ in config.groups),
+        pelvis_ref_sum=jnp.zeros((3, 3), jnp.float32), pelvis_ref_n=jnp.int32(0),
     )  # fmt: skip
 
 
