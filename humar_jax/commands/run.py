@@ -126,8 +126,9 @@ def _write_overlay(path, videos, rig, recording, out, spec, no_progress: bool) -
     from humar_jax.pose.overlay import notes, write_overlay
     from humar_jax.pose.video import VideoSet, prefetch
 
-    uv, _ = project(rig, np.nan_to_num(np.asarray(out.kp_world_m, np.float32), nan=0.0))  # (T, 26, V, 2)
-    uv = np.where(np.asarray(out.kp_valid)[..., None, None], np.asarray(uv), np.nan).swapaxes(1, 2)
+    uv, depth = project(rig, np.nan_to_num(np.asarray(out.kp_world_m, np.float32), nan=0.0))  # (T, 26, V, 2)
+    shown = np.asarray(out.kp_valid)[..., None] & (np.asarray(depth) > 0)  # (T, 26, V): not behind a camera
+    uv = np.where(shown[..., None], np.asarray(uv), np.nan).swapaxes(1, 2)
     view_notes, frame_notes = notes(out, spec, recording.time_s, flag_names)
     vs = VideoSet(videos)
     try:
