@@ -34,6 +34,7 @@ from humar_jax.body.model import MARKER_NAMES, BodyModel, default_model
 from humar_jax.errors import ConfigError
 from humar_jax.ik import solve as IK
 from humar_jax.io.udp import FLAGS
+from humar_jax.recognition.features import PELVIS_REL, REFERENCE_S
 from humar_jax.skeletons import HALPE26
 from humar_jax.validate import check_rate_hz, check_subject
 
@@ -217,7 +218,6 @@ class FrameOutput:
 
 def _group_specs(rec) -> tuple[tuple[GroupSpec, ...], tuple[GroupParams, ...]]:
     from humar_jax.body.dofs import dof_indices
-    from humar_jax.recognition.features import PELVIS_REL
 
     specs, params = [], []
     for g in rec.spec.groups:
@@ -264,8 +264,6 @@ def make_config(rec, rate_hz: float, *, calibration_s: float = 1.5, vote_s: floa
     if not 0.0 < vote_s <= 60.0:
         raise ConfigError(f"the vote buffer must be 0-60 s long, got {vote_s}")
     specs, _ = _group_specs(rec)
-    from humar_jax.recognition.features import PELVIS_REL, REFERENCE_S
-
     pelvis_rel = rec.input_kind == "angles" and any(n in PELVIS_REL for g in rec.spec.groups for n in g.angle_inputs)
     return FusedConfig(
         rate_hz=rate_hz, triangulation=triangulation or TRI.default_config(),

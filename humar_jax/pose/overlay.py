@@ -23,11 +23,9 @@ SWAP_GROUPS = ("face", "arms", "legs")
 
 
 def _caption(img: np.ndarray, text: str, row: int, scale: float) -> None:
-    import cv2
+    from humar_jax.pose.sheet import put_label
 
-    y = int(round((row + 1) * 22 * scale))
-    for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):  # outlined, readable on any frame
-        cv2.putText(img, text, (6, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5 * scale, colour, width, cv2.LINE_AA)
+    put_label(img, text, (6, int(round((row + 1) * 22 * scale))), 0.5 * scale)
 
 
 def draw_view(image_bgr: np.ndarray, xy_px: np.ndarray, conf: np.ndarray, reprojected_px: np.ndarray,

@@ -28,6 +28,15 @@ def draw_skeleton(image_bgr: np.ndarray, xy: np.ndarray, conf: np.ndarray, min_c
     return img
 
 
+def put_label(img: np.ndarray, text: str, origin, font_scale: float) -> None:
+    """Write ``text`` on ``img`` at ``origin`` (x, y of its baseline), white outlined in black:
+    readable on any frame."""
+    import cv2
+
+    for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):
+        cv2.putText(img, text, origin, cv2.FONT_HERSHEY_SIMPLEX, font_scale, colour, width, cv2.LINE_AA)
+
+
 def contact_sheet(frames, names, path, height: int = 480) -> None:
     """``frames``: ``[(index, images per view, xy (V, 26, 2), conf (V, 26))]`` -> one PNG, a row per
     camera, a column per frame, each tile labelled."""
@@ -41,9 +50,7 @@ def contact_sheet(frames, names, path, height: int = 480) -> None:
             s = height / img.shape[0]
             img = cv2.resize(img, (int(round(img.shape[1] * s)), height), interpolation=cv2.INTER_AREA)
             found = int((conf[v] > 0).sum())
-            for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):  # outlined, readable on any frame
-                cv2.putText(img, f"{name} #{i}: {found}/26", (6, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, width,
-                            cv2.LINE_AA)
+            put_label(img, f"{name} #{i}: {found}/26", (6, 20), 0.5)
             tiles.append(img)
         rows.append(np.concatenate(tiles, axis=1))
     w = max(r.shape[1] for r in rows)
