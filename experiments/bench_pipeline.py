@@ -11,7 +11,8 @@ whole video -> labels loop, on this machine (CPU or GPU), with the paper's break
    "pre-warm" call of the step 3 ms before each frame (the diagnosis of the paced slowdown below).
 2. **Idle-gap sweep**: the fused step's latency against the idle time between calls (0.5-100 ms),
    and with the main thread spinning instead of sleeping: what gets cold.
-3. **Throughput**: the step vmapped over S streams (``step_streams``), stream-frames per second.
+3. **Throughput**: the step vmapped over S streams (``step_streams``), stream-frames per second;
+   with ``--stage-streams``, each stage vmapped on its own as well (which stage limits a batch).
 4. **Start-up**: a fresh process to its first fused frame and first calibrated frame, with an empty
    persistent compilation cache (cold) and with the cache that run filled (warm).
 5. **Video -> labels** (real data): the Pose2Sim demo's cam01 + cam02 videos, BlazePose on both
@@ -203,6 +204,48 @@ def throughput(par, st, cfg, trial, t0, streams: list[int], secs: float) -> list
     return rows
 
 
+def stage_throughput(par, st, cfg, trial, t0, streams: list[int], secs: float) -> list[dict]:
+    """Each stage of the fused step vmapped over S streams on its own (what limits the batch)."""
+    import jax
+    import jax.numpy as jnp
+
+    from humar_jax import consistency as CONS
+    from humar_jax.augmenter.stream import _step_jit
+    from humar_jax.ik import solve as IK
+    from humar_jax.pipeline import fused as FU
+    from humar_jax.pipeline.state import unflatten_params
+    from humar_jax.recognition.model import predict_last
+
+    dt = np.float32(1.0 / cfg.rate_hz)
+    uv1, cf1 = trial["kp2d_px"][t0], trial["kp2d_conf"][t0]
+    _, out = FU.step(par, st, uv1, cf1, dt, config=cfg)
+    rec_params = [unflatten_params(g.params, s) for g, s in zip(par.groups, cfg.groups)]
+    tri = jax.jit(jax.vmap(lambda s, u, c: CONS.stream_step(par.rig, s, u, c, dt, lay=cfg.layout, tri_config=cfg.triangulation,
+                                                            config=cfg.consistency)[1].p_world_m))
+    aug = jax.jit(jax.vmap(lambda s, k: _step_jit(par.aug, s, k, st.height_m, st.mass_kg)[1]))
+    ik = jax.jit(jax.vmap(lambda b, m, x: IK.solve_frame_jit(b, m, par.ik_weights, x, cfg.ik).x))
+    rec = jax.jit(jax.vmap(lambda *ws: [predict_last(p, s.model, w[None]) for p, s, w in zip(rec_params, cfg.groups, ws)]))
+    rows = []
+    for S in streams:
+        b = lambda a: jnp.broadcast_to(jnp.asarray(a), (S, *np.shape(a)))  # noqa: E731
+        bt = lambda t: jax.tree.map(b, t)  # noqa: E731
+        cases = {
+            "triangulation + swap repair + gates": (tri, (bt(st.tri), b(uv1), b(cf1))),
+            "augmenter step (2 LSTM sub-steps)": (aug, (bt(st.aug), b(out.kp_world_m))),
+            "IK (warm 8 + arm re-seed 8 + polish 2)": (ik, (bt(st.body), b(out.markers_world_m), b(st.x_ik))),
+            "recogniser, both groups": (rec, tuple(b(w) for w in st.rec_x)),
+        }
+        for name, (fn, a) in cases.items():
+            t_c = time.perf_counter()
+            jax.block_until_ready(fn(*a))
+            compile_s = time.perf_counter() - t_c
+            ts = np.asarray(time_call(lambda fn=fn, a=a: fn(*a), 5, secs, 200))
+            rows.append(dict(stage=name, streams=S, p50_ms_per_call=float(np.median(ts) * 1e3),
+                             stream_frames_per_s=float(S / np.median(ts)), first_call_s=compile_s, repeats=int(ts.size)))
+            print(f"{S:6d} streams, {name}: {rows[-1]['stream_frames_per_s']:,.0f} stream-frames/s", flush=True)
+    return rows
+
+
 _STARTUP = r"""
 import os, sys, time
 t0 = float(sys.argv[1])
@@ -316,6 +359,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--streams", type=int, nargs="+", default=[64, 4096])
+    ap.add_argument("--stage-streams", type=int, nargs="*", default=[],
+                    help="also time each stage vmapped over these stream counts (3b; none by default)")
+    ap.add_argument("--throughput-only", action="store_true", help="skip the latency sections (1, 2)")
     ap.add_argument("--no-video", action="store_true", help="skip the real-video loop (5)")
     ap.add_argument("--no-startup", action="store_true", help="skip the start-up runs (4)")
     ap.add_argument("--video-frames", type=int, default=100, help="frame sets per real-video run (5)")
@@ -334,15 +380,20 @@ def main() -> None:
         tmp.write_text(json.dumps(res, indent=1) + "\n")
         tmp.replace(out)
 
-    res["latency"] = stage_latency(par, st, cfg, trial, t0, reps, secs, paced)
-    save()
-    res["idle_gaps"] = gap_sweep(par, st, cfg, trial, t0, paced // 2)
-    save()
+    res["latency"], res["idle_gaps"] = [], []
+    if not args.throughput_only:
+        res["latency"] = stage_latency(par, st, cfg, trial, t0, reps, secs, paced)
+        save()
+        res["idle_gaps"] = gap_sweep(par, st, cfg, trial, t0, paced // 2)
+        save()
     res["throughput"] = []
     for S in args.streams:
         res["throughput"] += throughput(par, st, cfg, trial, t0, [S], secs)
         r = res["throughput"][-1]
         print(f"{S:6d} streams: {r['stream_frames_per_s']:,.0f} stream-frames/s", flush=True)
+        save()
+    if args.stage_streams:
+        res["stage_throughput"] = stage_throughput(par, st, cfg, trial, t0, args.stage_streams, secs)
         save()
     if not args.no_startup:
         res["startup"] = startup(Path("/tmp") / f"humar-bench-cache-{os.getpid()}")
