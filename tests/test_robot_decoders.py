@@ -280,14 +280,16 @@ def test_hmm_confirmation_timing_by_hand():
 
 
 def test_hmm_refractory_holds_a_flicker():
-    # one very confident wrong frame at 30 is confirmed (P(1) = 0.96 >= 0.9); the way back to 0 is
+    # one very confident wrong frame at 30 is confirmed (P(1) = 0.96 >= 0.92); the way back to 0 is
     # held for the refractory time (1 s = 10 frames), so the flicker costs one command, not two
-    # in quick succession; without it, class 0 is confirmed again two frames later
+    # in quick succession; without it, class 0 is confirmed again two frames later. (The first
+    # frame's posterior is exactly 0.9: a threshold of 0.9 would be a tie that float rounding
+    # decides, differently on a GPU.)
     labels = np.zeros(50, int)
     probs = _confident(labels, 3, top=0.9)
     probs[30] = [0.0005, 0.999, 0.0005]
     for refractory_s, back in ((1.0, 40), (0.0, 32)):
-        cfg = D.HmmConfig(threshold=0.9, switch_rate_per_s=0.5, temperature=1.0, prob_floor=1e-3,
+        cfg = D.HmmConfig(threshold=0.92, switch_rate_per_s=0.5, temperature=1.0, prob_floor=1e-3,
                           refractory_s=refractory_s)
         out = np.asarray(_decode(cfg, probs))
         np.testing.assert_array_equal(out, _hmm_reference(probs, cfg)[1])

@@ -213,25 +213,28 @@ class ActionTransformer(nn.Module):
 
     @nn.compact
     def __call__(self, x: jax.Array, train: bool) -> jax.Array:
-        cfg = self.config
-        if x.ndim != 3 or x.shape[1:] != (cfg.window, cfg.num_inputs):
-            raise ValueError(f"ActionTransformer expects x (batch, {cfg.window}, {cfg.num_inputs}) "
-                             f"(window, num_inputs of its config), got {x.shape}")
-        h = nn.Dense(cfg.d_model, kernel_init=_dense_init, name="embed")(x.astype(jnp.float32))
-        if not cfg.per_step:
-            cls = self.param("cls_token", nn.initializers.he_normal(), (1, 1, cfg.d_model))
-            h = jnp.concatenate([jnp.broadcast_to(cls, (h.shape[0], 1, cfg.d_model)), h], axis=1)
-        h = h + self.param("pos_embedding", _pos_init, (cfg.num_tokens, cfg.d_model))
-        mask = causal_mask(cfg.num_tokens) if cfg.causal else None
-        for i in range(cfg.num_layers):
-            h = EncoderLayer(cfg.d_model, cfg.num_heads, cfg.mlp_dim, cfg.dropout,
-                             name=f"encoder_{i}")(h, mask, train)
-        if not cfg.per_step:
-            h = h[:, 0]
-        h = nn.Dense(cfg.head_dim, kernel_init=_dense_init, name="head_hidden")(h)
-        if cfg.head_activation == "gelu":
-            h = nn.gelu(h, approximate=False)
-        return nn.Dense(cfg.num_classes, kernel_init=_dense_init, name="head_out")(h)
+        # full float32 products on every backend (humar_jax.precision): with a GPU's TF32 default the
+        # streaming step's probabilities moved by 6e-4 from the offline path's (measured on an H200)
+        with jax.default_matmul_precision("highest"):
+            cfg = self.config
+            if x.ndim != 3 or x.shape[1:] != (cfg.window, cfg.num_inputs):
+                raise ValueError(f"ActionTransformer expects x (batch, {cfg.window}, {cfg.num_inputs}) "
+                                 f"(window, num_inputs of its config), got {x.shape}")
+            h = nn.Dense(cfg.d_model, kernel_init=_dense_init, name="embed")(x.astype(jnp.float32))
+            if not cfg.per_step:
+                cls = self.param("cls_token", nn.initializers.he_normal(), (1, 1, cfg.d_model))
+                h = jnp.concatenate([jnp.broadcast_to(cls, (h.shape[0], 1, cfg.d_model)), h], axis=1)
+            h = h + self.param("pos_embedding", _pos_init, (cfg.num_tokens, cfg.d_model))
+            mask = causal_mask(cfg.num_tokens) if cfg.causal else None
+            for i in range(cfg.num_layers):
+                h = EncoderLayer(cfg.d_model, cfg.num_heads, cfg.mlp_dim, cfg.dropout,
+                                 name=f"encoder_{i}")(h, mask, train)
+            if not cfg.per_step:
+                h = h[:, 0]
+            h = nn.Dense(cfg.head_dim, kernel_init=_dense_init, name="head_hidden")(h)
+            if cfg.head_activation == "gelu":
+                h = nn.gelu(h, approximate=False)
+            return nn.Dense(cfg.num_classes, kernel_init=_dense_init, name="head_out")(h)
 
 
 def init_params(config: ModelConfig, rng: jax.Array) -> dict:
