@@ -9,6 +9,8 @@ Per joint (hips, knees, ankles, shoulders, elbows, wrists): median and p95 3D di
 with two (cam01 + cam02; cam01 + cam03). Part of the distance is anatomical: BlazePose's and
 OpenPose's hips are not the same point. Then the joint angles of the whole chain on video (the
 static trial's videos calibrate the subject) against OpenSim's reference results: r per DoF.
+Last, the same camera subsets triangulating Pose2Sim's own OpenPose keypoints (the reference's own
+input, ``humar triangulate --cameras``): what dropping cameras costs with no detector difference.
 Writes ``results/pose_real_video.{json,md}``.
 """
 
@@ -73,6 +75,15 @@ def run_chain(trial: Path, calib: Path, work: Path, cams, static: Path) -> dict:
                 angles=angles_vs_reference(out / f"{name}.mot", trial), trc=str(out / f"{name}.trc"))
 
 
+def openpose_subset(trial: Path, calib: Path, work: Path, cams) -> dict:
+    """`humar triangulate` on Pose2Sim's own OpenPose JSON of ``cams``, against its 4-camera TRC."""
+    out = work / ("openpose_cams" + "".join(map(str, cams)) + ".trc")
+    if not out.is_file():
+        _cli("triangulate", "--calib", calib, "--pose", *[trial / "pose" / f"cam0{c}_json" for c in cams],
+             "--cameras", ",".join(str(c - 1) for c in cams), "--out", out)
+    return compare(out, trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc")
+
+
 def angles_vs_reference(mot: Path, trial: Path) -> dict:
     from humar_jax.io.mot import mot_column, read_mot
 
@@ -111,6 +122,11 @@ def main() -> None:
         print(f"{name}: triangulated {r['triangulated']:.0%}, median {r['median_mm']:.0f} mm, p95 {r['p95_mm']:.0f} mm, "
               f"reprojection {r['summary']['mean_reprojection_px']:.1f} px; " +
               ", ".join(f"{k} r {v['r']:.2f}" for k, v in r["angles"].items()), flush=True)
+    res["openpose_subsets"] = {}
+    for name, cams in (("cam01 + cam02", (1, 2)), ("cam01 + cam03", (1, 3))):
+        r = res["openpose_subsets"][name] = openpose_subset(trial, calib, work, cams)
+        print(f"OpenPose keypoints, {name}: triangulated {r['triangulated']:.0%}, median {r['median_mm']:.0f} mm, "
+              f"p95 {r['p95_mm']:.0f} mm", flush=True)
     res["seconds"] = time.perf_counter() - t0
     out = ROOT / "results"
     (out / "pose_real_video.json").write_text(json.dumps(res, indent=1))
@@ -132,6 +148,15 @@ def main() -> None:
               "| cameras | " + " | ".join(PAIRS) + " |", "|---|" + "---|" * len(PAIRS)]
     for name, r in res["runs"].items():
         lines.append(f"| {name} | " + " | ".join(f"{v['r']:.2f} ({v['rmse_deg']:.0f})" for v in r["angles"].values()) + " |")
+    lines += ["", "## The same two cameras on Pose2Sim's own OpenPose keypoints", "",
+              "`humar triangulate --cameras` on the reference's own 2D input (`pose/camXX_json`), against the "
+              "reference TRC (all four cameras): the error two cameras cause with no detector difference.", "",
+              "| cameras | triangulated | median (mm) | p95 (mm) | " + " | ".join(JOINTS) + " |",
+              "|---|---|---|---|" + "---|" * len(JOINTS)]
+    for name, r in res["openpose_subsets"].items():
+        lines.append(f"| {name} | {r['triangulated']:.0%} | {r['median_mm']:.0f} | {r['p95_mm']:.0f} | "
+                     + " | ".join(f"{r['per_joint'][j]['median_mm']:.0f} / {r['per_joint'][j]['p95_mm']:.0f}" for j in JOINTS)
+                     + " |")
     (out / "pose_real_video.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
