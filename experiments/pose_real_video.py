@@ -101,6 +101,12 @@ def angles_vs_reference(mot: Path, trial: Path) -> dict:
     return out
 
 
+def _distance_row(name: str, r: dict, extra: str = "") -> str:
+    """A Markdown row: share triangulated, median, p95, ``extra`` columns, then median / p95 per joint."""
+    return (f"| {name} | {r['triangulated']:.0%} | {r['median_mm']:.0f} | {r['p95_mm']:.0f} | {extra}"
+            + " | ".join(f"{r['per_joint'][j]['median_mm']:.0f} / {r['per_joint'][j]['p95_mm']:.0f}" for j in JOINTS) + " |")
+
+
 def main() -> None:
     shared = Path(os.environ.get("HUMAR_SHARED_DATA", ROOT.parent / "shared" / "data"))
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -138,11 +144,7 @@ def main() -> None:
              "reference angles (`S00_P00_OpenSim_reference/*_LSTM.mot`).", "",
              "| cameras | triangulated | median (mm) | p95 (mm) | reprojection (px) | " + " | ".join(JOINTS) + " |",
              "|---|---|---|---|---|" + "---|" * len(JOINTS)]
-    for name, r in res["runs"].items():
-        lines.append(f"| {name} | {r['triangulated']:.0%} | {r['median_mm']:.0f} | {r['p95_mm']:.0f} | "
-                     f"{r['summary']['mean_reprojection_px']:.1f} | "
-                     + " | ".join(f"{r['per_joint'][j]['median_mm']:.0f} / {r['per_joint'][j]['p95_mm']:.0f}" for j in JOINTS)
-                     + " |")
+    lines += [_distance_row(name, r, f"{r['summary']['mean_reprojection_px']:.1f} | ") for name, r in res["runs"].items()]
     lines += ["", "Per joint: median / p95 mm. Triangulated: frames with all twelve joints.", "",
               "## Joint angles vs OpenSim's reference: r (RMSE deg)", "",
               "| cameras | " + " | ".join(PAIRS) + " |", "|---|" + "---|" * len(PAIRS)]
@@ -153,10 +155,7 @@ def main() -> None:
               "reference TRC (all four cameras): the error two cameras cause with no detector difference.", "",
               "| cameras | triangulated | median (mm) | p95 (mm) | " + " | ".join(JOINTS) + " |",
               "|---|---|---|---|" + "---|" * len(JOINTS)]
-    for name, r in res["openpose_subsets"].items():
-        lines.append(f"| {name} | {r['triangulated']:.0%} | {r['median_mm']:.0f} | {r['p95_mm']:.0f} | "
-                     + " | ".join(f"{r['per_joint'][j]['median_mm']:.0f} / {r['per_joint'][j]['p95_mm']:.0f}" for j in JOINTS)
-                     + " |")
+    lines += [_distance_row(name, r) for name, r in res["openpose_subsets"].items()]
     (out / "pose_real_video.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
