@@ -252,7 +252,9 @@ def markdown(res: dict) -> str:
              *([f"Diagnostics: fitted shoulder rotation steps > 20 deg between frames in "
                 f"{res['diagnostics']['share_of_steps_over_20deg']['shoulder_rotation_r']:.0%} of frames (right), "
                 f"{res['diagnostics']['share_of_steps_over_20deg']['shoulder_rotation_l']:.0%} (left); reference "
-                f"classifier on the raw joints without the hands: {res['diagnostics']['reference_jcp_without_hands']:.3f}.",
+                f"classifier on the raw joints without the hands: {res['diagnostics']['reference_jcp_without_hands']:.3f}; "
+                f"on the fit's angles re-encoded as the relative rotations of all 66 segment pairs (Lie-group style): "
+                f"{res['diagnostics'].get('reference_angles_as_relative_rotations', float('nan')):.3f}.",
                 ""] if "diagnostics" in res else []),
              "## Clips (one label per clip)", "",
              "| input | AcT-mu-SAR clip acc (online frame acc) | AcT-mu clip acc (online frame acc) | reference "
@@ -343,11 +345,12 @@ def plot_online(streams: Path, ckpt: Path, path: Path) -> None:
 
 
 def diagnostics(data: Path) -> dict:
-    """Why the angles carry less than the raw joints: frame-to-frame steps of the fitted angles, and
-    the reference classifier on the raw joints without the Kinect's hands (which the fit leaves unused)."""
+    """Why the angles carry less than the raw joints: frame-to-frame steps of the fitted angles, the
+    reference classifier on the raw joints without the Kinect's hands (which the fit leaves unused),
+    and on the same fitted angles encoded as relative segment rotations instead of coordinates."""
     from humar_jax.body.dofs import DOF_NAMES
     from humar_jax.io.skeleton_streams import SkeletonDataset
-    from humar_jax.pipeline.recognition_data import load_splits
+    from humar_jax.pipeline.recognition_data import load_splits, skeleton_split_keys
     from humar_jax.pipeline.skeleton_derived import load_skeleton_derived
 
     ds = SkeletonDataset(data)
@@ -362,9 +365,32 @@ def diagnostics(data: Path) -> dict:
         X[s] = _summaries([(n, fr.x[fr.ends[fr.trial_of == i]].reshape(-1, len(names), 3)[:, keep].reshape(
             int((fr.trial_of == i).sum()), -1), fr.y[fr.ends[fr.trial_of == i]]) for i, n in enumerate(fr.names)])
     no_hands = float(reference_classifier().fit(*X["train"]).score(*X["test"]))
+    keys = skeleton_split_keys(ds, "subject")
+    R = {s: _summaries([(k, relative_rotations(load_skeleton_derived(ds, k)["ik_q_rad"]), ds.trial(k)["labels_action"])
+                        for k in keys[s]]) for s in ("train", "test")}
+    pairs = float(reference_classifier().fit(*R["train"]).score(*R["test"]))
     print(f"diagnostics: steps > 20 deg: shoulder rotation r {share['shoulder_rotation_r']:.3f}; reference on "
-          f"joints without hands {no_hands:.3f}", flush=True)
-    return dict(share_of_steps_over_20deg=share, reference_jcp_without_hands=no_hands)
+          f"joints without hands {no_hands:.3f}; on the fit's angles as relative segment rotations {pairs:.3f}", flush=True)
+    return dict(share_of_steps_over_20deg=share, reference_jcp_without_hands=no_hands,
+                reference_angles_as_relative_rotations=pairs)
+
+
+def relative_rotations(q_rad: np.ndarray) -> np.ndarray:
+    """The fitted angles re-encoded, Lie-group style: for every pair of the model's 12 segments the
+    rotation of one in the other's frame (forward kinematics of the angles alone, pelvis fixed),
+    as its first two columns: ``(T, 22) -> (T, 66 * 6)``; frames with NaN angles dropped."""
+    import jax.numpy as jnp
+
+    from humar_jax.body import fk
+    from humar_jax.body.model import default_model
+
+    q = np.asarray(q_rad, np.float32)
+    q = q[np.isfinite(q).all(axis=1)]
+    root = np.broadcast_to(np.asarray(fk.neutral_root(0.0)), (len(q), 6))
+    Rw = np.asarray(fk.forward_kinematics_batch(default_model(), jnp.asarray(root), jnp.asarray(q)).R_world_segment)
+    i, j = np.triu_indices(Rw.shape[1], 1)
+    rel = np.einsum("tnba,tnbc->tnac", Rw[:, i], Rw[:, j])
+    return rel[..., :2].reshape(len(q), -1)
 
 
 def probe(data: Path) -> dict:
