@@ -33,6 +33,8 @@ def test_demo_writes_valid_files(demo_out):
     n = m["frames"]
     assert n == 160 and m["session"]["duration_s"] == pytest.approx(16.0)
     assert m["calibration_window"][0] == 0 and m["calibration_window"][1] == 15  # 1.5 s of the standing start
+    # MuJoCo's offscreen rendering needs an EGL library (Mesa here; an H200 host had none): say so
+    assert "error" not in m["robot"]["gif"], f"robot.gif was not rendered: {m['robot']['gif']['error']}"
     frames = list(imageio.get_reader(demo_out / "robot.gif"))
     assert len(frames) == m["robot"]["gif"]["frames"] == 32 and len(frames) > 1  # 16 s at 2 fps
     assert frames[0].shape[:2] == (302, 640)
@@ -88,6 +90,7 @@ def test_demo_metrics_tell_the_whole_story(demo_out):
     # the CUSUM's latency on clean labels is lower than the paper's vote buffer (0.6 vs 1.3 s measured)
     assert runs["true/cusum"]["median_latency_s"] < runs["true/vote"]["median_latency_s"]
     # the rendered run (control.simulate) is the batched rollout's world (float64 vs float32 controller)
+    assert m["robot"]["gif_vs_rollout_mm"] is not None, f"robot.gif was not rendered: {m['robot']['gif'].get('error')}"
     assert m["robot"]["gif_vs_rollout_mm"] < 0.5
 
 
