@@ -75,13 +75,13 @@ def run_chain(trial: Path, calib: Path, work: Path, cams, static: Path) -> dict:
                 angles=angles_vs_reference(out / f"{name}.mot", trial), trc=str(out / f"{name}.trc"))
 
 
-def openpose_subset(trial: Path, calib: Path, work: Path, cams) -> dict:
-    """`humar triangulate` on Pose2Sim's own OpenPose JSON of ``cams``, against its 4-camera TRC."""
+def openpose_subset(trial: Path, calib: Path, work: Path, cams, ref: Path) -> dict:
+    """`humar triangulate` on Pose2Sim's own OpenPose JSON of ``cams``, against its 4-camera TRC ``ref``."""
     out = work / ("openpose_cams" + "".join(map(str, cams)) + ".trc")
     if not out.is_file():
         _cli("triangulate", "--calib", calib, "--pose", *[trial / "pose" / f"cam0{c}_json" for c in cams],
              "--cameras", ",".join(str(c - 1) for c in cams), "--out", out)
-    return compare(out, trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc")
+    return compare(out, ref)
 
 
 def angles_vs_reference(mot: Path, trial: Path) -> dict:
@@ -130,7 +130,7 @@ def main() -> None:
               ", ".join(f"{k} r {v['r']:.2f}" for k, v in r["angles"].items()), flush=True)
     res["openpose_subsets"] = {}
     for name, cams in (("cam01 + cam02", (1, 2)), ("cam01 + cam03", (1, 3))):
-        r = res["openpose_subsets"][name] = openpose_subset(trial, calib, work, cams)
+        r = res["openpose_subsets"][name] = openpose_subset(trial, calib, work, cams, ref)
         print(f"OpenPose keypoints, {name}: triangulated {r['triangulated']:.0%}, median {r['median_mm']:.0f} mm, "
               f"p95 {r['p95_mm']:.0f} mm", flush=True)
     res["seconds"] = time.perf_counter() - t0
