@@ -67,6 +67,27 @@ def _ensure_dataset(src: Path, work: Path) -> Path:
     return data
 
 
+def prepared_dataset(src: Path, work: Path):
+    """The imported and derived 557-clip dataset under ``work`` (made once, then cached):
+    ``(folder, derive summary, fit report)``."""
+    from humar_jax.io.skeleton_streams import SkeletonDataset
+    from humar_jax.pipeline.skeleton_derived import derive_skeletons
+
+    work.mkdir(parents=True, exist_ok=True)
+    RESULTS.mkdir(exist_ok=True)
+    data = _ensure_dataset(src, work)
+    summary, report = derive_skeletons(SkeletonDataset(data), progress=True)
+    return data, summary, report
+
+
+def write_report(res: dict, stem: str, md: str) -> None:
+    """``results/<stem>.json`` (with the load after the run) and ``.md``."""
+    res["load_after"] = load_info()
+    (RESULTS / f"{stem}.json").write_text(json.dumps(res, indent=1))
+    (RESULTS / f"{stem}.md").write_text(md)
+    print(md)
+
+
 # ------------------------------------------------------------------------------------------------
 # the reference clip classifier (scikit-learn)
 # ------------------------------------------------------------------------------------------------
@@ -411,9 +432,6 @@ def probe(data: Path) -> dict:
 
 
 def main() -> None:
-    from humar_jax.io.skeleton_streams import SkeletonDataset
-    from humar_jax.pipeline.skeleton_derived import derive_skeletons
-
     shared = Path(os.environ.get("HUMAR_SHARED_DATA", ROOT.parent / "shared" / "data"))
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--src", default=str(shared / "msr_action3d" / "real_world_coordinates"))
@@ -426,12 +444,8 @@ def main() -> None:
     ap.add_argument("--skip-online", action="store_true")
     args = ap.parse_args()
     work = Path(args.work)
-    work.mkdir(parents=True, exist_ok=True)
-    RESULTS.mkdir(exist_ok=True)
     t0 = time.perf_counter()
-    data = _ensure_dataset(Path(args.src), work)
-    ds = SkeletonDataset(data)
-    summary, report = derive_skeletons(ds, progress=True)
+    data, summary, report = prepared_dataset(Path(args.src), work)
     res = dict(machine=machine_info("MSR Action3D"), load=load_info(), data=str(data), fit_report=report,
                fit_seconds=time.perf_counter() - t0, failed=summary.failed, published=PUBLISHED, clips={}, online={})
     if args.probe:
@@ -442,13 +456,9 @@ def main() -> None:
     clip_protocol(data, work, args, res)
     if not args.skip_online:
         online_protocol(data, work, args, res)
-    res["load_after"] = load_info()
     res["seconds"] = time.perf_counter() - t0
-    (RESULTS / "msr_action3d.json").write_text(json.dumps(res, indent=1))
-    md = markdown(res)
-    (RESULTS / "msr_action3d.md").write_text(md)
+    write_report(res, "msr_action3d", markdown(res))
     plot_rotation(res, RESULTS / "msr_action3d_rotation.png")
-    print(md)
 
 
 if __name__ == "__main__":

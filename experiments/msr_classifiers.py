@@ -1,0 +1,280 @@
+"""How far whole-clip classifiers take the body fit's joint angles on MSR Action3D, and how far the
+raw Kinect joints: the search behind issue 10's 0.85 bar (``experiments/msr_action3d.py`` has the
+recogniser itself, the rotations and the online streams).
+
+    python experiments/msr_classifiers.py [--src ../shared/data/msr_action3d/real_world_coordinates] [--work out/msr]
+
+Every clip of the 557 (Wang et al. 2012's list) is one example; the 20-way cross-subject split
+(subjects 1, 3, 5, 7, 9 train). Representations, the first four computed from the fitted angles
+alone (``humar dataset derive``, cached in the work folder):
+
+- ``angles``: the recogniser's input (20 DoF + the pelvis orientation relative to the first 1.5 s);
+- ``relative rotations``: the same angles as the rotation of every pair of the model's 12 segments
+  in each other's frame (66 pairs, first two columns: Lie-group style; ``msr_action3d.relative_rotations``);
+- ``relative rotations + velocity``: and their frame-to-frame change;
+- ``pose``: the angles posed on one standard body (26 keypoints);
+- ``joints, hip-centred`` and ``joints``: the Kinect's 20 joints minus the hip joint, and as recorded.
+
+Temporal encodings: the clip summary of ``msr_action3d.clip_summary`` and a Fourier temporal pyramid
+(Vemulapalli et al. 2014: 3 levels, each segment's 4 lowest Fourier magnitudes). Classifiers
+(scikit-learn, standardised features): logistic regression C 0.01 / 0.1, linear SVM C 0.001. For each
+representation the configuration is chosen by **leave-one-subject-out cross-validation on the five
+training subjects**; its test accuracy is the result. The best test accuracy over the whole grid is
+printed too, as an upper bound that *was* tuned on the test set. Also: 1-nearest-neighbour under
+dynamic time warping (PCA to 40 dimensions, JAX), and Li et al. 2010's original protocol (the three
+8-action subsets AS1-AS3, accuracy averaged) with the fixed reference classifier of
+``msr_action3d.py``.
+
+Writes ``results/msr_classifiers.{json,md}`` and ``results/msr_classifiers.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _bench import load_info, machine_info  # noqa: E402
+from msr_action3d import (clip_summary, prepared_dataset, reference_classifier,  # noqa: E402
+                          relative_rotations, write_report)
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+FROM_ANGLES = ("angles", "relative rotations", "relative rotations + velocity", "pose")
+REPRESENTATIONS = FROM_ANGLES + ("joints, hip-centred", "joints")
+#: Li et al. 2010's action subsets (action numbers 1-20)
+SUBSETS = {"AS1": (2, 3, 5, 6, 10, 13, 18, 20), "AS2": (1, 4, 7, 8, 9, 11, 12, 14),
+           "AS3": (6, 14, 15, 16, 17, 18, 19, 20)}
+BAR = 0.85
+
+
+def fourier_pyramid(x: np.ndarray, levels: int = 3, keep: int = 4) -> np.ndarray:
+    """``(T, F)`` -> the magnitudes of the ``keep`` lowest Fourier coefficients of every segment of a
+    ``levels``-level temporal pyramid (1, 2, 4, ... equal segments), divided by the segment length."""
+    x = np.asarray(x, np.float64)
+    x = x[np.isfinite(x).all(axis=1)]
+    out = []
+    for level in range(levels):
+        for idx in np.array_split(np.arange(len(x)), 2 ** level):
+            seg = x[idx] if len(idx) > 1 else x
+            f = np.abs(np.fft.fft(seg, axis=0))[:keep] / len(seg)
+            out.append(np.pad(f, ((0, keep - len(f)), (0, 0))).ravel())
+    return np.concatenate(out)
+
+
+ENCODINGS = {"summary": clip_summary, "Fourier pyramid": fourier_pyramid}
+
+
+def classifiers() -> dict:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import LinearSVC
+
+    out = {f"logistic C {c}": (lambda c=c: make_pipeline(StandardScaler(), LogisticRegression(C=c, max_iter=3000)))
+           for c in (0.01, 0.1)}
+    out["linear SVM C 0.001"] = lambda: make_pipeline(StandardScaler(), LinearSVC(C=0.001, max_iter=20000))
+    return out
+
+
+def load_clips(data: Path) -> dict:
+    """``{clip: dict(split, action, subject, rep -> (T, F) frames)}`` from the derived dataset."""
+    from tqdm import tqdm
+
+    from humar_jax.io.skeleton_streams import SkeletonDataset
+    from humar_jax.pipeline.recognition_data import skeleton_split_keys
+    from humar_jax.pipeline.skeleton_derived import load_skeleton_derived
+    from humar_jax.recognition.data import frame_features, skeleton_spec
+
+    ds = SkeletonDataset(data)
+    group = skeleton_spec(ds.manifest).groups[0]
+    hip = ds.manifest["joint_names"].index("Hip")
+    split = {k: s for s, ks in skeleton_split_keys(ds, "subject").items() for k in ks}
+    clips = {}
+    for key in tqdm(sorted(split), desc="clips", unit="clip"):
+        tr, d = ds.trial(key), load_skeleton_derived(ds, key)
+        joints = np.where(tr["valid"][..., None], tr["joints_m"], np.nan)
+        rr = relative_rotations(d["ik_q_rad"])
+        vel = np.vstack([np.zeros((1, rr.shape[1])), np.diff(rr, axis=0)]) * float(ds.manifest.get("fps", 15))
+        clips[key] = {
+            "split": split[key], "action": int(key[1:3]), "subject": int(tr["subject"]),
+            "angles": frame_features(tr, dict(d), "angles", group),
+            "relative rotations": rr,
+            "relative rotations + velocity": np.hstack([rr, vel]),
+            "pose": frame_features(tr, dict(d), "pose", group),
+            "joints, hip-centred": (joints - joints[:, hip:hip + 1]).reshape(len(joints), -1),
+            "joints": joints.reshape(len(joints), -1),
+        }
+    return clips
+
+
+def grid_search(clips: dict) -> list[dict]:
+    """Every representation x encoding x classifier: leave-one-subject-out CV accuracy on the training
+    subjects and the test accuracy."""
+    from sklearn.model_selection import LeaveOneGroupOut, cross_val_score
+    from tqdm import tqdm
+
+    tr = [k for k, c in clips.items() if c["split"] == "train"]
+    te = [k for k, c in clips.items() if c["split"] == "test"]
+    y_tr = np.array([clips[k]["action"] for k in tr])
+    y_te = np.array([clips[k]["action"] for k in te])
+    groups = np.array([clips[k]["subject"] for k in tr])
+    rows, clfs = [], classifiers()
+    todo = [(r, e) for r in REPRESENTATIONS for e in ENCODINGS]
+    for rep, enc in tqdm(todo, desc="representation x encoding", unit="pair"):
+        X_tr = np.stack([ENCODINGS[enc](clips[k][rep]) for k in tr])
+        X_te = np.stack([ENCODINGS[enc](clips[k][rep]) for k in te])
+        for name, make in clfs.items():
+            cv = cross_val_score(make(), X_tr, y_tr, groups=groups, cv=LeaveOneGroupOut(), n_jobs=2)
+            rows.append(dict(representation=rep, encoding=enc, classifier=name, features=int(X_tr.shape[1]),
+                             cv=float(cv.mean()), cv_per_subject=cv.tolist(),
+                             test=float(make().fit(X_tr, y_tr).score(X_te, y_te))))
+    return rows
+
+
+def dtw_1nn(clips: dict, dims: int = 40) -> dict:
+    """1-nearest-neighbour under dynamic time warping (Euclidean frame cost, path length
+    normalised), features standardised and projected on the training frames' first ``dims``
+    principal axes."""
+    import jax
+    import jax.numpy as jnp
+
+    @jax.jit
+    def dtw(a, na, B, nb):  # a (T, F) against every B[n] (T, F); the first na / nb[n] frames
+        cost = jnp.sqrt(((a[None, :, None, :] - B[:, None, :, :]) ** 2).sum(-1))
+        inf = jnp.full(B.shape[0], jnp.inf)
+
+        def row(prev, c):  # prev (N, T+1): the previous row of the accumulated cost
+            def col(left, x):
+                v = x[0] + jnp.minimum(jnp.minimum(x[1], x[2]), left)
+                return v, v
+
+            _, vals = jax.lax.scan(col, inf, (c.T, prev[:, 1:].T, prev[:, :-1].T))
+            new = jnp.concatenate([inf[:, None], vals.T], axis=1)
+            return new, new
+
+        init = jnp.concatenate([jnp.zeros((B.shape[0], 1)), jnp.full((B.shape[0], a.shape[0]), jnp.inf)], axis=1)
+        _, rows = jax.lax.scan(row, init, jnp.swapaxes(cost, 0, 1))
+        return rows[na - 1, jnp.arange(B.shape[0]), nb] / (na + nb)
+
+    tr = [k for k, c in clips.items() if c["split"] == "train"]
+    te = [k for k, c in clips.items() if c["split"] == "test"]
+    y_tr = np.array([clips[k]["action"] for k in tr])
+    y_te = np.array([clips[k]["action"] for k in te])
+    out = {}
+    for rep in REPRESENTATIONS:
+        X = {k: (lambda v: v[np.isfinite(v).all(axis=1)])(np.asarray(clips[k][rep], np.float64)) for k in clips}
+        frames = np.vstack([X[k] for k in tr])
+        mu, sd = frames.mean(0), frames.std(0) + 1e-6
+        P = np.linalg.svd((frames - mu) / sd, full_matrices=False)[2][:dims].T
+        X = {k: ((v - mu) / sd) @ P for k, v in X.items()}
+        T = max(len(v) for v in X.values())
+        pad = lambda v: np.pad(v, ((0, T - len(v)), (0, 0))).astype(np.float32)  # noqa: E731
+        B, nb = jnp.asarray(np.stack([pad(X[k]) for k in tr])), jnp.asarray([len(X[k]) for k in tr])
+        D = np.stack([np.asarray(dtw(jnp.asarray(pad(X[k])), len(X[k]), B, nb)) for k in te])
+        out[rep] = float(np.mean(y_tr[np.argmin(D, axis=1)] == y_te))
+    return out
+
+
+def subsets_protocol(clips: dict) -> dict:
+    """Li et al. 2010: AS1-AS3 (8 actions each), cross-subject, the fixed reference classifier."""
+    out = {}
+    for rep in REPRESENTATIONS:
+        S = {k: clip_summary(c[rep]) for k, c in clips.items()}
+        accs = {}
+        for name, acts in SUBSETS.items():
+            tr = [k for k, c in clips.items() if c["split"] == "train" and c["action"] in acts]
+            te = [k for k, c in clips.items() if c["split"] == "test" and c["action"] in acts]
+            m = reference_classifier().fit(np.stack([S[k] for k in tr]), [clips[k]["action"] for k in tr])
+            accs[name] = float(m.score(np.stack([S[k] for k in te]), [clips[k]["action"] for k in te]))
+        out[rep] = dict(accs, mean=float(np.mean(list(accs.values()))))
+    return out
+
+
+def picks(rows: list[dict]) -> dict:
+    """Per representation: the configuration of best CV accuracy, and the best test accuracy of the grid."""
+    out = {}
+    for rep in REPRESENTATIONS:
+        mine = [r for r in rows if r["representation"] == rep]
+        best = max(mine, key=lambda r: (r["cv"], -r["features"]))
+        out[rep] = dict(pick=best, best_test=max(r["test"] for r in mine))
+    return out
+
+
+def markdown(res: dict) -> str:
+    lines = ["# MSR Action3D: whole-clip classifiers on the fitted angles and on the raw joints "
+             "(experiments/msr_classifiers.py)", "",
+             f"Machine: {res['machine'].get('cpu')}, {res['machine'].get('cores_usable')} cores; {res['clips']} clips, "
+             f"20 actions, cross-subject (subjects 1, 3, 5, 7, 9 train); {res['seconds']:.0f} s.", "",
+             "## 20 actions: the configuration chosen by leave-one-subject-out CV on the training subjects", "",
+             "| representation | from the angles alone | chosen (encoding, classifier) | CV | **test** | best test of the grid "
+             "(tuned on the test set) | 1-NN DTW | AS1 / AS2 / AS3 (mean) |", "|---|---|---|---|---|---|---|---|"]
+    for rep, p in res["picks"].items():
+        b, s = p["pick"], res["subsets"][rep]
+        lines.append(f"| {rep} | {'yes' if rep in FROM_ANGLES else 'no'} | {b['encoding']}, {b['classifier']} | "
+                     f"{b['cv']:.3f} | **{b['test']:.3f}** | {p['best_test']:.3f} | {res['dtw_1nn'][rep]:.3f} | "
+                     f"{s['AS1']:.3f} / {s['AS2']:.3f} / {s['AS3']:.3f} ({s['mean']:.3f}) |")
+    lines += ["", f"Issue 10's bar: {BAR} with joint angles on the 20 actions. AS1-AS3: Li et al. 2010's subsets, "
+              "the reference classifier of msr_action3d.py (summary + logistic regression C 0.1), no search.", "",
+              "## The whole grid (20 actions)", "", "| representation | encoding | classifier | features | CV | test |",
+              "|---|---|---|---|---|---|"]
+    lines += [f"| {r['representation']} | {r['encoding']} | {r['classifier']} | {r['features']} | {r['cv']:.3f} | "
+              f"{r['test']:.3f} |" for r in res["grid"]]
+    return "\n".join(lines) + "\n"
+
+
+def plot(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    reps = list(res["picks"])
+    x = np.arange(len(reps))
+    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+    series = (("CV-chosen, 20 actions (test)", [res["picks"][r]["pick"]["test"] for r in reps], "C0"),
+              ("best of the grid on the test set", [res["picks"][r]["best_test"] for r in reps], "C9"),
+              ("1-NN DTW", [res["dtw_1nn"][r] for r in reps], "C7"),
+              ("AS1-AS3 mean (8 actions each)", [res["subsets"][r]["mean"] for r in reps], "C2"))
+    for i, (label, vals, colour) in enumerate(series):
+        ax.bar(x + (i - 1.5) * 0.2, vals, 0.2, label=label, color=colour)
+    ax.axhline(BAR, color="C3", ls="--", lw=1.2, label=f"issue 10's bar ({BAR}, angles, 20 actions)")
+    ax.axvline(len(FROM_ANGLES) - 0.5, color="0.5", lw=0.8)
+    ax.text(len(FROM_ANGLES) / 2 - 0.5, 0.98, "from the fitted angles alone", ha="center", fontsize=9)
+    ax.text(len(FROM_ANGLES) + 0.5, 0.98, "raw Kinect joints", ha="center", fontsize=9)
+    ax.set_xticks(x, [r.replace(" + ", "\n+ ").replace(", ", ",\n") for r in reps], fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("cross-subject clip accuracy")
+    ax.set_title("MSR Action3D: whole-clip classifiers on the body fit's angles and on the raw joints", fontsize=10)
+    fig.legend(fontsize=8, loc="outside lower center", ncol=3)
+    ax.grid(alpha=0.3, axis="y")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def main() -> None:
+    shared = Path(os.environ.get("HUMAR_SHARED_DATA", ROOT.parent / "shared" / "data"))
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--src", default=str(shared / "msr_action3d" / "real_world_coordinates"))
+    ap.add_argument("--work", default=str(ROOT / "out" / "msr"))
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    data = prepared_dataset(Path(args.src), Path(args.work))[0]
+    clips = load_clips(data)
+    res = dict(machine=machine_info("MSR Action3D classifiers"), load=load_info(), clips=len(clips), bar=BAR)
+    res["grid"] = grid_search(clips)
+    res["picks"] = picks(res["grid"])
+    res["dtw_1nn"] = dtw_1nn(clips)
+    res["subsets"] = subsets_protocol(clips)
+    res["seconds"] = time.perf_counter() - t0
+    write_report(res, "msr_classifiers", markdown(res))
+    plot(res, RESULTS / "msr_classifiers.png")
+
+
+if __name__ == "__main__":
+    main()
