@@ -400,6 +400,15 @@ def relative_rotations(q_rad: np.ndarray) -> np.ndarray:
     """The fitted angles re-encoded, Lie-group style: for every pair of the model's 12 segments the
     rotation of one in the other's frame (forward kinematics of the angles alone, pelvis fixed),
     as its first two columns: ``(T, 22) -> (T, 66 * 6)``; frames with NaN angles dropped."""
+    return relative_geometry(q_rad)["rotations"]
+
+
+def relative_geometry(q_rad: np.ndarray) -> dict:
+    """Forward kinematics of the angles alone (the default body, pelvis fixed; frames with NaN
+    angles dropped) and, for the 66 pairs ``i < j`` of its 12 segments: ``rotations`` ``(T, 396)``
+    (the first two columns of ``R_i^T R_j``), ``directions`` ``(T, 198)`` (segment ``j``'s long
+    axis Y in ``i``'s frame) and ``translations`` ``(T, 396)`` (each origin in the other's frame,
+    both ways: the SE(3) part)."""
     import jax.numpy as jnp
 
     from humar_jax.body import fk
@@ -408,10 +417,15 @@ def relative_rotations(q_rad: np.ndarray) -> np.ndarray:
     q = np.asarray(q_rad, np.float32)
     q = q[np.isfinite(q).all(axis=1)]
     root = np.broadcast_to(np.asarray(fk.neutral_root(0.0)), (len(q), 6))
-    Rw = np.asarray(fk.forward_kinematics_batch(default_model(), jnp.asarray(root), jnp.asarray(q)).R_world_segment)
+    f = fk.forward_kinematics_batch(default_model(), jnp.asarray(root), jnp.asarray(q))
+    Rw, p = np.asarray(f.R_world_segment), np.asarray(f.p_world_segment_m)
     i, j = np.triu_indices(Rw.shape[1], 1)
     rel = np.einsum("tnba,tnbc->tnac", Rw[:, i], Rw[:, j])
-    return rel[..., :2].reshape(len(q), -1)
+    t_ij = np.einsum("tnba,tnb->tna", Rw[:, i], p[:, j] - p[:, i])
+    t_ji = np.einsum("tnba,tnb->tna", Rw[:, j], p[:, i] - p[:, j])
+    T = len(q)
+    return dict(rotations=rel[..., :2].reshape(T, -1), directions=rel[..., 1].reshape(T, -1),
+                translations=np.concatenate([t_ij, t_ji], axis=2).reshape(T, -1))
 
 
 def probe(data: Path) -> dict:
