@@ -17,6 +17,8 @@ default body, ``msr_action3d.relative_geometry``):
 - ``relative poses (SE(3))``: the directions and each segment origin in every other's frame (the
   rotations and translations of Vemulapalli et al. 2014, on the standard body);
 - ``pose``: the angles posed on one standard body (26 keypoints);
+- ``joints the fit uses, hip-centred``: the Kinect joints the body fit targets (all but ``Spine`` and
+  the hands) minus the hip joint: the information the fit is given, without the viewpoint;
 - ``joints, hip-centred`` and ``joints``: the Kinect's 20 joints minus the hip joint, and as recorded.
 
 Temporal encodings: the clip summary of ``msr_action3d.clip_summary`` and a Fourier temporal pyramid
@@ -53,7 +55,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
 FROM_ANGLES = ("angles", "relative rotations", "relative rotations + velocity", "segment directions",
                "relative poses (SE(3))", "pose")
-REPRESENTATIONS = FROM_ANGLES + ("joints, hip-centred", "joints")
+REPRESENTATIONS = FROM_ANGLES + ("joints the fit uses, hip-centred", "joints, hip-centred", "joints")
 #: Li et al. 2010's action subsets (action numbers 1-20)
 SUBSETS = {"AS1": (2, 3, 5, 6, 10, 13, 18, 20), "AS2": (1, 4, 7, 8, 9, 11, 12, 14),
            "AS3": (6, 14, 15, 16, 17, 18, 19, 20)}
@@ -100,7 +102,12 @@ def load_clips(data: Path) -> dict:
 
     ds = SkeletonDataset(data)
     group = skeleton_spec(ds.manifest).groups[0]
-    hip = ds.manifest["joint_names"].index("Hip")
+    from humar_jax.ik.joints import map_joints
+
+    names = ds.manifest["joint_names"]
+    hip = names.index("Hip")
+    unused = map_joints(np.zeros((len(names), 3)), names)[2]  # the joints the body fit leaves out
+    used = [i for i, n in enumerate(names) if n not in unused]
     split = {k: s for s, ks in skeleton_split_keys(ds, "subject").items() for k in ks}
     clips = {}
     for key in tqdm(sorted(split), desc="clips", unit="clip"):
@@ -117,6 +124,7 @@ def load_clips(data: Path) -> dict:
             "segment directions": g["directions"],
             "relative poses (SE(3))": np.hstack([g["directions"], g["translations"]]),
             "pose": frame_features(tr, dict(d), "pose", group),
+            "joints the fit uses, hip-centred": (joints - joints[:, hip:hip + 1])[:, used].reshape(len(joints), -1),
             "joints, hip-centred": (joints - joints[:, hip:hip + 1]).reshape(len(joints), -1),
             "joints": joints.reshape(len(joints), -1),
         }
@@ -329,8 +337,8 @@ def plot(res: dict, path: Path) -> None:
     ax.axhline(BAR, color="C3", ls="--", lw=1.2, label=f"issue 10's bar ({BAR}, angles, 20 actions)")
     ax.axvline(len(FROM_ANGLES) - 0.5, color="0.5", lw=0.8)
     ax.text(len(FROM_ANGLES) / 2 - 0.5, 0.98, "from the fitted angles alone", ha="center", fontsize=9)
-    ax.text(len(FROM_ANGLES) + 0.5, 0.98, "raw Kinect joints", ha="center", fontsize=9)
-    ax.set_xticks(x, [r.replace(" + ", "\n+ ").replace(", ", ",\n") for r in reps], fontsize=8)
+    ax.text(len(FROM_ANGLES) + 1, 0.98, "raw Kinect joints", ha="center", fontsize=9)
+    ax.set_xticks(x, [r.replace(" + ", "\n+ ").replace(", ", ",\n").replace(" the fit uses", "\nthe fit uses") for r in reps], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("cross-subject clip accuracy")
     ax.set_title("MSR Action3D: whole-clip classifiers on the body fit's angles and on the raw joints", fontsize=10)
