@@ -95,6 +95,7 @@ def load_clips(data: Path) -> dict:
     """``{clip: dict(split, action, subject, rep -> (T, F) frames)}`` from the derived dataset."""
     from tqdm import tqdm
 
+    from humar_jax.ik.joints import map_joints
     from humar_jax.io.skeleton_streams import SkeletonDataset
     from humar_jax.pipeline.recognition_data import skeleton_split_keys
     from humar_jax.pipeline.skeleton_derived import load_skeleton_derived
@@ -102,8 +103,6 @@ def load_clips(data: Path) -> dict:
 
     ds = SkeletonDataset(data)
     group = skeleton_spec(ds.manifest).groups[0]
-    from humar_jax.ik.joints import map_joints
-
     names = ds.manifest["joint_names"]
     hip = names.index("Hip")
     unused = map_joints(np.zeros((len(names), 3)), names)[2]  # the joints the body fit leaves out
@@ -117,6 +116,7 @@ def load_clips(data: Path) -> dict:
         rr = g["rotations"]
         vel = np.vstack([np.zeros((1, rr.shape[1])), np.diff(rr, axis=0)]) * float(ds.manifest.get("fps", 15))
         clips[key] = {
+            # the action number (1-20) from MSR's clip name aAA_sSS_eEE, for Li et al.'s subsets
             "split": split[key], "action": int(key[1:3]), "subject": int(tr["subject"]),
             "angles": frame_features(tr, dict(d), "angles", group),
             "relative rotations": rr,
@@ -137,10 +137,7 @@ def grid_search(clips: dict) -> list[dict]:
     from sklearn.model_selection import LeaveOneGroupOut, cross_val_score
     from tqdm import tqdm
 
-    tr = [k for k, c in clips.items() if c["split"] == "train"]
-    te = [k for k, c in clips.items() if c["split"] == "test"]
-    y_tr = np.array([clips[k]["action"] for k in tr])
-    y_te = np.array([clips[k]["action"] for k in te])
+    tr, te, y_tr, y_te = _split(clips)
     groups = np.array([clips[k]["subject"] for k in tr])
     rows, clfs = [], classifiers()
     todo = [(r, e) for r in REPRESENTATIONS for e in ENCODINGS]
