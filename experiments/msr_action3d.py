@@ -93,17 +93,29 @@ def write_report(res: dict, stem: str, md: str) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
+def pyramid_segments(x: np.ndarray, counts) -> list[np.ndarray]:
+    """The finite frames of ``x (T, F)`` split into ``n`` equal segments for every ``n`` of ``counts``
+    (a temporal pyramid); a segment of one frame is replaced by the whole clip."""
+    x = np.asarray(x, np.float64)
+    x = x[np.isfinite(x).all(axis=1)]
+    return [x[idx] if len(idx) > 1 else x for n in counts for idx in np.array_split(np.arange(len(x)), n)]
+
+
+def low_fourier_magnitudes(seg: np.ndarray, keep: int, centred: bool) -> np.ndarray:
+    """The magnitudes of the ``keep`` lowest Fourier coefficients of ``seg (L, F)`` divided by ``L``,
+    zero-padded to ``keep``, flattened; ``centred``: of ``seg`` minus its mean, one-sided (``rfft``),
+    else of ``seg`` itself, two-sided (``fft``)."""
+    f = np.abs(np.fft.rfft(seg - seg.mean(0), axis=0) if centred else np.fft.fft(seg, axis=0))[:keep] / len(seg)
+    return np.pad(f, ((0, keep - len(f)), (0, 0))).ravel()
+
+
 def clip_summary(x: np.ndarray, levels=(1, 2, 4), fourier: int = 4, resampled: int = 8) -> np.ndarray:
     """A clip's frames ``(T, F)`` -> one vector: per segment of a 1/2/4 temporal pyramid the mean and
     the ``fourier`` lowest Fourier magnitudes, the SD and range, and ``resampled`` evenly resampled frames."""
-    x = np.asarray(x, np.float64)
-    x = x[np.isfinite(x).all(axis=1)]
     out = []
-    for n in levels:
-        for idx in np.array_split(np.arange(len(x)), n):
-            seg = x[idx] if len(idx) > 1 else x
-            f = np.abs(np.fft.rfft(seg - seg.mean(0), axis=0))[:fourier] / len(seg)
-            out += [seg.mean(0), np.pad(f, ((0, fourier - len(f)), (0, 0))).ravel()]
+    for seg in pyramid_segments(x, levels):
+        out += [seg.mean(0), low_fourier_magnitudes(seg, fourier, centred=True)]
+    x = pyramid_segments(x, (1,))[0]
     t = np.linspace(0, len(x) - 1, resampled)
     out += [x.std(0), np.ptp(x, axis=0), np.stack([np.interp(t, np.arange(len(x)), c) for c in x.T], 1).ravel()]
     return np.concatenate(out)

@@ -48,8 +48,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench import load_info, machine_info  # noqa: E402
-from msr_action3d import (clip_summary, prepared_dataset, reference_classifier,  # noqa: E402
-                          relative_geometry, write_report)
+from msr_action3d import (clip_summary, low_fourier_magnitudes, prepared_dataset,  # noqa: E402
+                          pyramid_segments, reference_classifier, relative_geometry, write_report)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
@@ -65,15 +65,8 @@ BAR = 0.85
 def fourier_pyramid(x: np.ndarray, levels: int = 3, keep: int = 4) -> np.ndarray:
     """``(T, F)`` -> the magnitudes of the ``keep`` lowest Fourier coefficients of every segment of a
     ``levels``-level temporal pyramid (1, 2, 4, ... equal segments), divided by the segment length."""
-    x = np.asarray(x, np.float64)
-    x = x[np.isfinite(x).all(axis=1)]
-    out = []
-    for level in range(levels):
-        for idx in np.array_split(np.arange(len(x)), 2 ** level):
-            seg = x[idx] if len(idx) > 1 else x
-            f = np.abs(np.fft.fft(seg, axis=0))[:keep] / len(seg)
-            out.append(np.pad(f, ((0, keep - len(f)), (0, 0))).ravel())
-    return np.concatenate(out)
+    segs = pyramid_segments(x, [2 ** level for level in range(levels)])
+    return np.concatenate([low_fourier_magnitudes(seg, keep, centred=False) for seg in segs])
 
 
 ENCODINGS = {"summary": clip_summary, "Fourier pyramid": fourier_pyramid}
@@ -131,6 +124,12 @@ def load_clips(data: Path) -> dict:
     return clips
 
 
+def _split(clips: dict):
+    tr = [k for k, c in clips.items() if c["split"] == "train"]
+    te = [k for k, c in clips.items() if c["split"] == "test"]
+    return tr, te, np.array([clips[k]["action"] for k in tr]), np.array([clips[k]["action"] for k in te])
+
+
 def grid_search(clips: dict) -> list[dict]:
     """Every representation x encoding x classifier: leave-one-subject-out CV accuracy on the training
     subjects and the test accuracy."""
@@ -186,20 +185,17 @@ def _standardised(clips: dict, rep: str, train: list, dims: int | None = None) -
     X = {k: (lambda v: v[np.isfinite(v).all(axis=1)])(np.asarray(c[rep], np.float64)) for k, c in clips.items()}
     frames = np.vstack([X[k] for k in train])
     mu, sd = frames.mean(0), frames.std(0) + 1e-6
-    P = np.linalg.svd((frames - mu) / sd, full_matrices=False)[2][:dims].T if dims else np.eye(len(mu))
-    return {k: ((v - mu) / sd) @ P for k, v in X.items()}
+    X = {k: (v - mu) / sd for k, v in X.items()}
+    if not dims:
+        return X
+    P = np.linalg.svd((frames - mu) / sd, full_matrices=False)[2][:dims].T
+    return {k: v @ P for k, v in X.items()}
 
 
 def _padded(seqs: list, T: int):
     import jax.numpy as jnp
 
     return jnp.asarray(np.stack([np.pad(v, ((0, T - len(v)), (0, 0))) for v in seqs]).astype(np.float32))
-
-
-def _split(clips: dict):
-    tr = [k for k, c in clips.items() if c["split"] == "train"]
-    te = [k for k, c in clips.items() if c["split"] == "test"]
-    return tr, te, np.array([clips[k]["action"] for k in tr]), np.array([clips[k]["action"] for k in te])
 
 
 def dtw_1nn(clips: dict, dims: int = 40) -> dict:
